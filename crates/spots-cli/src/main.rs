@@ -6,6 +6,7 @@ mod bench;
 mod compare;
 mod plot;
 mod reason;
+mod truth;
 mod verify;
 
 use std::process::ExitCode;
@@ -34,6 +35,10 @@ enum Command {
     /// The paper's benchmark (Table I): six randomized scenarios, SPOTS and baselines,
     /// every returned pose judged by an independent MuJoCo judge.
     Bench(bench::BenchArgs),
+    /// The physics-truth suite: seeded scenes whose verdict follows from statics (ledges,
+    /// overhangs, friction slopes, faceted and concave meshes, stacked supports, symmetric
+    /// targets), run on every engine; accuracy, false accepts and rejects, agreement.
+    Truth(truth::TruthArgs),
     /// Print the scene format's JSON Schema.
     Schema,
     /// (debug) Write a scene's compiled MuJoCo model and its placed start poses, for
@@ -103,6 +108,7 @@ fn main() -> ExitCode {
         Command::Plot(a) => plot::run(&a),
         Command::Compare(a) => compare::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Truth(a) => truth::run(&a),
         #[cfg(feature = "mujoco")]
         Command::MujocoExport(a) => compare::export(&a),
         Command::Schema => print_out(&spots_core::schema::scene_schema_json()),

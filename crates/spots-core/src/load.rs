@@ -199,6 +199,15 @@ fn validate_target(t: &Target, base_dir: &Path) -> Result<(), SceneError> {
     for (i, o) in t.orientations.iter().enumerate() {
         validate_orientation(o, &format!("target.orientations[{i}]"))?;
     }
+    if let Some(crate::scene::Symmetry::Axial { axis }) = &t.symmetry {
+        let n = axis.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !n.is_finite() || n < 1e-9 {
+            return Err(SceneError::new(
+                "target.symmetry.axis",
+                format!("must be a finite, non-zero vector, got {axis:?}"),
+            ));
+        }
+    }
     Ok(())
 }
 

@@ -218,9 +218,14 @@ pub fn verify(
     // candidates -> rollouts
     let world = backend.build_world(&scene)?;
     let tr = Instant::now();
-    let rollouts = rollout::run_all(world.as_ref(), &cands, &placements, &params, &|| {
-        progress(ProgressEvent::RolloutDone)
-    })?;
+    let rollouts = rollout::run_all(
+        world.as_ref(),
+        &cands,
+        &placements,
+        &params,
+        &scene.symmetry,
+        &|| progress(ProgressEvent::RolloutDone),
+    )?;
     let rollout_seconds = tr.elapsed().as_secs_f64();
 
     // rollouts -> rewards -> density -> samples

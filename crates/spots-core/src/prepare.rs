@@ -18,7 +18,7 @@ use crate::geometry::{
 use crate::load::SceneSource;
 use crate::math::{DQuat, Pose};
 use crate::physics::PhysicsBackend;
-use crate::scene::{DEFAULT_FRICTION, DEFAULT_RESTITUTION, Geometry, Params};
+use crate::scene::{DEFAULT_FRICTION, DEFAULT_RESTITUTION, Geometry, Params, Symmetry};
 
 /// A rigid body made of convex parts.
 #[derive(Clone, Debug)]
@@ -54,6 +54,8 @@ pub struct PreparedScene {
     pub target: Body,
     /// Allowed target orientations, with names.
     pub orientations: Vec<(String, DQuat)>,
+    /// The target's symmetry (declared, or from its geometry): rotations that are not tilt.
+    pub symmetry: Symmetry,
     /// Parameters.
     pub params: Params,
     /// All fixed parts in the world frame, as one compound (built once, shared).
@@ -273,6 +275,7 @@ impl PreparedScene {
             loose,
             target,
             orientations,
+            symmetry: Symmetry::of_target(t),
             params: scene.params.clone(),
             static_shape,
             static_owner,

@@ -18,7 +18,7 @@ use crate::candidates::{Candidate, Placement};
 use crate::error::BackendError;
 use crate::math::{DVec3, Pose, PoseOut};
 use crate::physics::{BodyState, PhysicsWorld, TargetSim};
-use crate::scene::Params;
+use crate::scene::{Params, Symmetry};
 use crate::stability::{EndReason, Monitor};
 
 /// One recorded sample of a rollout.
@@ -158,9 +158,10 @@ pub fn run_one(
     kicks: &[Kick],
     sched: &Schedule,
     p: &Params,
+    symmetry: &Symmetry,
 ) -> Result<Rollout, BackendError> {
     sim.reset(start);
-    let mut monitor = Monitor::new(start, &p.criterion);
+    let mut monitor = Monitor::with_symmetry(start, &p.criterion, symmetry);
     let mut trajectory = Vec::with_capacity(sched.settle_samples + sched.perturb_samples + 1);
     trajectory.push(Sample {
         t: 0.0,
@@ -234,7 +235,8 @@ pub fn run_one(
     })
 }
 
-/// Runs every candidate's rollout, fanned out with rayon on the current thread pool.
+/// Runs every candidate's rollout, fanned out with rayon on the current thread pool; the
+/// target has `symmetry`.
 /// Each worker owns one [`TargetSim`]; each candidate has its own seeded kicks, so the
 /// results do not depend on the number of threads.
 ///
@@ -245,6 +247,7 @@ pub fn run_all(
     candidates: &[Candidate],
     placements: &[Placement],
     p: &Params,
+    symmetry: &Symmetry,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<Rollout>, BackendError> {
     let sched = Schedule::new(world.timestep(), p);
@@ -260,7 +263,7 @@ pub fn run_all(
                     Placement::Placed(start) => match sim {
                         Ok(sim) => {
                             let k = kicks(p.seed, c.index, p, &sched);
-                            run_one(sim.as_mut(), start, &k, &sched, p)
+                            run_one(sim.as_mut(), start, &k, &sched, p, symmetry)
                         }
                         Err(e) => Err(e.clone()),
                     },

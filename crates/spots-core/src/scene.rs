@@ -303,6 +303,50 @@ pub struct Target {
     pub restitution: Option<f64>,
     /// Allowed orientations of the target (at least one), e.g. a plate upright.
     pub orientations: Vec<OrientationSpec>,
+    /// Rotations of the target that do not count as tilt (see [`Symmetry`]). Absent: taken
+    /// from the geometry: a sphere is `spherical`; a cylinder or capsule is `axial` about its
+    /// local z axis; anything else (meshes, compounds, URDF and MJCF bodies) is `none`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub symmetry: Option<Symmetry>,
+}
+
+/// Rotations of the target that leave its geometry unchanged, so they do not count as tilt
+/// under either criterion: the tilt (and, for `spots_paper`, the quaternion) is measured
+/// after the symmetric part of the rotation is taken out.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Symmetry {
+    /// Every rotation counts.
+    None,
+    /// No rotation counts (a ball): only translation is judged.
+    Spherical,
+    /// Spin about `axis` does not count (a can, a bottle, a bowl): tilt is the angle through
+    /// which that axis turned.
+    Axial {
+        /// The axis in the target's own frame (any length but zero; default `[0, 0, 1]`).
+        #[serde(default = "default_axis")]
+        axis: [f64; 3],
+    },
+}
+
+fn default_axis() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+
+impl Symmetry {
+    /// The symmetry a scene's target has: its declared one, else the geometry's.
+    pub fn of_target(t: &Target) -> Symmetry {
+        if let Some(s) = &t.symmetry {
+            return s.clone();
+        }
+        match t.geometry {
+            Geometry::Sphere { .. } => Symmetry::Spherical,
+            Geometry::Cylinder { .. } | Geometry::Capsule { .. } => Symmetry::Axial {
+                axis: default_axis(),
+            },
+            _ => Symmetry::None,
+        }
+    }
 }
 
 fn default_target_name() -> String {

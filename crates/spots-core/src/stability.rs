@@ -7,11 +7,16 @@
 //! * `spots_paper` (eq. 1 and 2 of the paper): unstable once `|q_w(t) - q_w(1)| > sigma`,
 //!   where `q_w(1)` is the first sample after the start. Reward `r_s = 100 * (q_max - q_min)`,
 //!   exactly as written; note that it *grows* with wobble.
+//!
+//! Both judge the orientation modulo the target's [`Symmetry`]: each sample's rotation is
+//! replaced by the start rotation followed by the *swing* of the rotation since the start
+//! (the rotation with the spin about the symmetry axis taken out; for a sphere, nothing is
+//! left). Tilt is then the angle through which the symmetry axis turned.
 
 use serde::Serialize;
 
 use crate::math::{DQuat, DVec3, Pose, angle_between_deg};
-use crate::scene::Criterion;
+use crate::scene::{Criterion, Symmetry};
 
 /// Why a rollout ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -51,6 +56,7 @@ impl EndReason {
 pub struct Monitor {
     start: Pose,
     criterion: Criterion,
+    symmetry: Sym,
     qw_ref: Option<f64>,
     /// Largest tilt so far, degrees.
     pub max_tilt_deg: f64,
@@ -63,12 +69,18 @@ pub struct Monitor {
 }
 
 impl Monitor {
-    /// A monitor for a rollout starting at `start`.
+    /// A monitor for a rollout starting at `start`, for a target without symmetry.
     pub fn new(start: &Pose, criterion: &Criterion) -> Self {
+        Self::with_symmetry(start, criterion, &Symmetry::None)
+    }
+
+    /// A monitor for a rollout starting at `start`, whose target has `symmetry`.
+    pub fn with_symmetry(start: &Pose, criterion: &Criterion, symmetry: &Symmetry) -> Self {
         let qw = start.rotation.w.abs();
         Self {
             start: *start,
             criterion: criterion.clone(),
+            symmetry: Sym::from(symmetry),
             qw_ref: None,
             max_tilt_deg: 0.0,
             max_drift: 0.0,
@@ -84,12 +96,13 @@ impl Monitor {
 
     /// Feeds one sample; returns the failure reason as soon as the outcome is unstable.
     pub fn update(&mut self, pose: &Pose) -> Option<EndReason> {
-        let tilt = angle_between_deg(self.start.rotation, pose.rotation);
+        let rot = self.symmetry.reduce(self.start.rotation, pose.rotation);
+        let tilt = angle_between_deg(self.start.rotation, rot);
         let d: DVec3 = pose.position - self.start.position;
         let drift = d.length();
         self.max_tilt_deg = self.max_tilt_deg.max(tilt);
         self.max_drift = self.max_drift.max(drift);
-        let qw = aligned_w(self.start.rotation, pose.rotation);
+        let qw = aligned_w(self.start.rotation, rot);
         self.qw_min = self.qw_min.min(qw);
         self.qw_max = self.qw_max.max(qw);
         match self.criterion {
@@ -128,6 +141,58 @@ impl Monitor {
     }
 }
 
+/// A target's symmetry, resolved for the monitor.
+#[derive(Clone, Copy, Debug)]
+enum Sym {
+    None,
+    Spherical,
+    /// The unit axis in the target's frame.
+    Axial(DVec3),
+}
+
+impl From<&Symmetry> for Sym {
+    fn from(s: &Symmetry) -> Self {
+        match s {
+            Symmetry::None => Sym::None,
+            Symmetry::Spherical => Sym::Spherical,
+            Symmetry::Axial { axis } => {
+                let a = DVec3::from_array(*axis);
+                let n = a.length();
+                if n.is_finite() && n > 1e-12 {
+                    Sym::Axial(a / n)
+                } else {
+                    Sym::None
+                }
+            }
+        }
+    }
+}
+
+impl Sym {
+    /// `now` with the symmetric part of the rotation since `start` taken out:
+    /// `start * swing(start⁻¹ * now)`.
+    fn reduce(self, start: DQuat, now: DQuat) -> DQuat {
+        match self {
+            Sym::None => now,
+            Sym::Spherical => start,
+            Sym::Axial(a) => {
+                let r = start.inverse() * now; // rotation since the start, body frame
+                let v = DVec3::new(r.x, r.y, r.z);
+                let p = a * v.dot(a);
+                let twist = DQuat::from_xyzw(p.x, p.y, p.z, r.w);
+                let l = twist.length();
+                let swing = if l > 1e-12 {
+                    r * (twist / l).inverse()
+                } else {
+                    // A half turn about an axis perpendicular to `a`: all swing.
+                    r
+                };
+                (start * swing).normalize()
+            }
+        }
+    }
+}
+
 /// The scalar part of `q`, with the sign that makes `q` closest to `reference`.
 fn aligned_w(reference: DQuat, q: DQuat) -> f64 {
     if reference.dot(q) < 0.0 { -q.w } else { q.w }
@@ -157,6 +222,40 @@ mod tests {
         let mut p = pose(0.0, 1.0);
         p.position.x = 0.06;
         assert_eq!(m.update(&p), Some(EndReason::Drifted));
+    }
+
+    #[test]
+    fn symmetric_rotations_do_not_count() {
+        let c = Criterion::default();
+        let start = Pose::new(DVec3::ZERO, DQuat::from_rotation_y(0.4));
+        let spin = |deg: f64| {
+            // Spin about the body's own z axis, then a tilt of 5 degrees about world x.
+            let q = DQuat::from_rotation_x(5f64.to_radians())
+                * start.rotation
+                * DQuat::from_rotation_z(deg.to_radians());
+            Pose::new(DVec3::ZERO, q)
+        };
+        // Without symmetry, a 90 degree spin is a tilt.
+        let mut m = Monitor::new(&start, &c);
+        assert_eq!(m.update(&spin(90.0)), Some(EndReason::Tilted));
+        // About the axis, only the 5 degrees count.
+        let axial = Symmetry::Axial {
+            axis: [0.0, 0.0, 2.0],
+        };
+        let mut m = Monitor::with_symmetry(&start, &c, &axial);
+        assert_eq!(m.update(&spin(90.0)), None);
+        assert!((m.max_tilt_deg - 5.0).abs() < 1e-6, "{}", m.max_tilt_deg);
+        // A sphere: nothing counts, under either criterion.
+        let mut m = Monitor::with_symmetry(&start, &c, &Symmetry::Spherical);
+        assert_eq!(m.update(&spin(170.0)), None);
+        assert_eq!(m.max_tilt_deg, 0.0);
+        let paper = Criterion::SpotsPaper { sigma: 0.02 };
+        let mut m = Monitor::with_symmetry(&start, &paper, &axial);
+        assert_eq!(m.update(&spin(0.0)), None);
+        assert_eq!(m.update(&spin(120.0)), None);
+        let mut m = Monitor::new(&start, &paper);
+        assert_eq!(m.update(&spin(0.0)), None);
+        assert_eq!(m.update(&spin(120.0)), Some(EndReason::QuaternionDeviation));
     }
 
     #[test]

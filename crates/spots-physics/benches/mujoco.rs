@@ -50,6 +50,7 @@ fn bench(c: &mut Criterion) {
                     &cands,
                     &placements,
                     &prepared.params,
+                    &prepared.symmetry,
                     &|| {},
                 )
                 .expect("rollouts")

@@ -46,6 +46,8 @@ fn main() -> Result<(), SpotsError> {
             quaternion: Some([1.0, 0.0, 0.0, 0.0]),
             rpy_deg: None,
         }],
+        // Absent: a cylinder spins freely about its axis (see `Symmetry`).
+        symmetry: None,
     };
     let scene = Scene {
         version: 1,

@@ -442,7 +442,7 @@ pub fn geometric(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::scenarios::{self, Scenario};
+    use crate::scenarios::{self, Scenario};
 
     #[test]
     fn stability_only_on_spots_rollouts_equals_a_fresh_stability_only_run() {

@@ -15,12 +15,13 @@
 use std::fmt;
 use std::path::Path;
 
-use anyhow::Context;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use serde_json::{Value, json};
 use spots_core::load::SceneSource;
+
+use crate::BenchError;
 use spots_core::math::{DQuat, DVec3, Pose};
 
 /// One of the paper's six scenarios.
@@ -173,7 +174,7 @@ pub fn generate(
     index: usize,
     seed: u64,
     base_dir: &Path,
-) -> anyhow::Result<Trial> {
+) -> Result<Trial, BenchError> {
     let tseed = trial_seed(seed, scenario, index);
     let mut d = Draw(ChaCha8Rng::seed_from_u64(tseed));
     let g = match scenario {
@@ -188,16 +189,17 @@ pub fn generate(
     scene["version"] = json!(1);
     scene["params"] = json!({ "seed": tseed });
     let text = scene.to_string();
-    let parsed = spots_core::load::parse_scene(&text).with_context(|| {
-        format!("generated scene of {scenario} trial {index} does not parse (generator bug)")
-    })?;
-    let invalid =
-        || format!("generated scene of {scenario} trial {index} is invalid (generator bug)");
-    let mut source = spots_core::load::from_scene(parsed, base_dir).with_context(invalid)?;
+    let what = format!("generated scene of {scenario} trial {index}");
+    let invalid = |e: &dyn std::fmt::Display| BenchError::Generator {
+        what: what.clone(),
+        message: format!("invalid (generator bug): {e}"),
+    };
+    let parsed = spots_core::load::parse_scene(&text).map_err(|e| invalid(&e))?;
+    let mut source = spots_core::load::from_scene(parsed, base_dir).map_err(|e| invalid(&e))?;
     if !g.extra_points.is_empty() {
         // A candidate set is points, a grid or surfaces, one of them: turn the surfaces
         // into their points (the same ray casts `verify` would do) and add the extra ones.
-        let prepared = spots_core::prepare::PreparedScene::new(&source).with_context(invalid)?;
+        let prepared = spots_core::prepare::PreparedScene::new(&source).map_err(|e| invalid(&e))?;
         let spec = &source.scene.candidates;
         let mut points = Vec::new();
         for name in spec.on.iter().flatten() {
@@ -217,7 +219,7 @@ pub fn generate(
         scene.candidates.on = None;
         scene.candidates.spacing = None;
         scene.candidates.points = Some(points);
-        source = spots_core::load::from_scene(scene, base_dir).with_context(invalid)?;
+        source = spots_core::load::from_scene(scene, base_dir).map_err(|e| invalid(&e))?;
     }
     Ok(Trial {
         index,
@@ -233,9 +235,9 @@ pub fn generate(
 ///
 /// # Errors
 /// I/O errors, naming the file.
-pub fn write_meshes(dir: &Path) -> anyhow::Result<()> {
+pub fn write_meshes(dir: &Path) -> Result<(), BenchError> {
     let path = dir.join(PLATE_FILE);
-    std::fs::write(&path, plate_obj()).with_context(|| format!("writing {}", path.display()))
+    std::fs::write(&path, plate_obj()).map_err(|source| BenchError::Io { path, source })
 }
 
 struct Generated {

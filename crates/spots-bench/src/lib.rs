@@ -1,0 +1,259 @@
+//! SPOTS's benchmarks as a library, which `spots-cli bench` and `spots-cli truth` call.
+//!
+//! * **Table I** ([`run_table`]): the paper's benchmark on seeded, randomized scenes. Per
+//!   scenario and trial: generate a scene ([`scenarios`]), run the reasoner once, run SPOTS
+//!   and the baselines on it ([`baselines`]), judge every returned pose with the independent
+//!   judge ([`judge`]) and check it against the generator's ground-truth receptacle; then
+//!   aggregate ([`report`]). See `docs/benchmark.md`.
+//! * **Physics truth** ([`truth`]): seeded scenes whose verdict follows from statics (a
+//!   centre of mass over its support, `tan θ` against `μ`), not from a simulator, run on
+//!   every engine. See `docs/physics-truth.md`.
+
+pub mod baselines;
+pub mod judge;
+pub mod report;
+pub mod scenarios;
+pub mod truth;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use spots_core::math::Pose;
+use spots_core::physics::PhysicsBackend;
+use spots_core::prepare::PreparedScene;
+use spots_core::reasoning::SharedChooser;
+use spots_core::{BackendError, SpotsError};
+
+use baselines::{Decision, Outcome};
+use judge::{Judge, JudgeSpec};
+use report::{
+    BenchReport, CandidateRecord, JudgeInfo, Machine, MethodRecord, ReasoningSummary,
+    ScenarioReport, TrialRecord,
+};
+use scenarios::{Scenario, Trial};
+
+/// What can go wrong in a benchmark run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The pipeline failed (bad input or a runtime failure; see [`SpotsError::is_bad_input`]).
+    #[error(transparent)]
+    Spots(#[from] SpotsError),
+    /// A generated scene is invalid: a bug in a generator, reported as such.
+    #[error("{what}: {message}")]
+    Generator {
+        /// Which scene (scenario and trial, or family and case).
+        what: String,
+        /// What was wrong.
+        message: String,
+    },
+    /// Writing a generated file failed.
+    #[error("writing {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+impl BenchError {
+    /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, BenchError::Spots(e) if e.is_bad_input())
+    }
+}
+
+impl From<BackendError> for BenchError {
+    fn from(e: BackendError) -> Self {
+        BenchError::Spots(e.into())
+    }
+}
+
+impl From<spots_core::SceneError> for BenchError {
+    fn from(e: spots_core::SceneError) -> Self {
+        BenchError::Spots(e.into())
+    }
+}
+
+/// A Table I run's settings.
+pub struct TableConfig<'a> {
+    /// Scenarios to run, in order.
+    pub scenarios: Vec<Scenario>,
+    /// Trials per scenario.
+    pub trials: usize,
+    /// Candidates each method returns per query.
+    pub samples: usize,
+    /// Base seed.
+    pub seed: u64,
+    /// The verifier's backend.
+    pub backend: &'a dyn PhysicsBackend,
+    /// The judge's backend (MuJoCo is the specified one).
+    pub judge_backend: &'a dyn PhysicsBackend,
+    /// The receptacle reasoner (`None`: reasoning off).
+    pub chooser: Option<SharedChooser>,
+    /// The reasoner's name, for the report.
+    pub reasoner: String,
+    /// Whether the reasoner is an LLM (fills the token column).
+    pub llm: bool,
+    /// The command line, for the report.
+    pub command: Vec<String>,
+}
+
+/// Runs Table I on the current rayon pool. `on_trial(scenario)` is called after every trial
+/// (for a progress bar). Reasoner warnings are collected, each once, in the second value.
+///
+/// # Errors
+/// A generator bug, or a pipeline, reasoner or judge failure.
+pub fn run_table(
+    cfg: &TableConfig<'_>,
+    on_trial: &mut dyn FnMut(Scenario),
+) -> Result<(BenchReport, Vec<String>), BenchError> {
+    let meshes = tempfile_dir()?;
+    scenarios::write_meshes(meshes.path())?;
+
+    // One untimed query first: the embedded model's first inference pays one-off set-up
+    // costs that a running system has already paid.
+    if let (Some(c), Some(&first)) = (&cfg.chooser, cfg.scenarios.first()) {
+        let t = scenarios::generate(first, 0, cfg.seed, meshes.path())?;
+        let p = PreparedScene::new(&t.source)?;
+        baselines::reason(&t.source, &p, c)?;
+    }
+    let t0 = Instant::now();
+    let mut reports: Vec<ScenarioReport> = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
+    for &s in &cfg.scenarios {
+        let mut records = Vec::new();
+        for i in 0..cfg.trials {
+            let trial = scenarios::generate(s, i, cfg.seed, meshes.path())?;
+            let rec = run_trial(cfg, &trial)?;
+            if let Some(r) = &rec.reasoning {
+                for w in &r.warnings {
+                    if !warnings.contains(w) {
+                        warnings.push(w.clone());
+                    }
+                }
+            }
+            records.push(rec);
+            on_trial(s);
+        }
+        reports.push(report::summarise(s, records, cfg.llm));
+    }
+    let report = BenchReport {
+        spots_version: env!("CARGO_PKG_VERSION").to_owned(),
+        command: cfg.command.clone(),
+        machine: Machine::detect(rayon::current_num_threads()),
+        backend: cfg.backend.name().to_owned(),
+        judge: JudgeInfo {
+            backend: cfg.judge_backend.name().to_owned(),
+            specified_engine: cfg.judge_backend.name() == "mujoco",
+            spec: JudgeSpec::default(),
+        },
+        reasoner: cfg.reasoner.clone(),
+        seed: cfg.seed,
+        trials: cfg.trials,
+        samples: cfg.samples,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        scenarios: reports,
+    };
+    Ok((report, warnings))
+}
+
+/// A fresh private directory for generated meshes, removed when dropped.
+pub(crate) fn tempfile_dir() -> Result<tempfile::TempDir, BenchError> {
+    tempfile::tempdir().map_err(|source| BenchError::Io {
+        path: std::env::temp_dir(),
+        source,
+    })
+}
+
+fn run_trial(cfg: &TableConfig<'_>, trial: &Trial) -> Result<TrialRecord, BenchError> {
+    let src = &trial.source;
+    let t = Instant::now();
+    let prepared = PreparedScene::new(src)?;
+    let prep_seconds = t.elapsed().as_secs_f64();
+    let decision: Option<Decision> = match &cfg.chooser {
+        Some(c) => Some(baselines::reason(src, &prepared, c)?),
+        None => None,
+    };
+    let d = decision.as_ref();
+    let pipe = baselines::spots_and_stability_only(src, cfg.backend, cfg.samples, d, cfg.llm)?;
+    let paper = baselines::spots_paper(src, cfg.backend, cfg.samples, d, cfg.llm)?;
+    let ro = baselines::reasoning_only(
+        src,
+        &prepared,
+        prep_seconds,
+        cfg.samples,
+        d,
+        cfg.llm,
+        trial.seed,
+    )?;
+    let geo = baselines::geometric(
+        src,
+        &prepared,
+        prep_seconds,
+        cfg.samples,
+        d,
+        cfg.llm,
+        trial.seed,
+    )?;
+    let outcomes: Vec<Outcome> = vec![pipe.spots, paper, pipe.stability_only, ro, geo];
+
+    // Judge every returned pose at once (in parallel; shared poses once).
+    let poses: Vec<Pose> = outcomes
+        .iter()
+        .flat_map(|o| o.proposals.iter().map(|p| p.pose))
+        .collect();
+    let mut judge = Judge::new(cfg.judge_backend, JudgeSpec::default(), trial.seed);
+    let tj = Instant::now();
+    let verdicts = judge.judge(&pipe.run.scene, &poses)?;
+    let judge_seconds = tj.elapsed().as_secs_f64();
+    let mut methods = Vec::new();
+    let mut offset = 0;
+    for o in outcomes {
+        let n = o.proposals.len();
+        let candidates = o
+            .proposals
+            .iter()
+            .zip(&verdicts[offset..offset + n])
+            .map(|(p, verdict)| {
+                let position = p.pose.position.to_array();
+                CandidateRecord {
+                    position,
+                    quaternion: spots_core::math::quat_to_wxyz(p.pose.rotation),
+                    verified: p.verified,
+                    in_truth: trial.truth.contains(position),
+                    judge: *verdict,
+                }
+            })
+            .collect();
+        offset += n;
+        methods.push(MethodRecord {
+            method: o.method,
+            seconds: o.seconds,
+            tested: o.tested,
+            tokens: o.tokens,
+            candidates,
+        });
+    }
+    let recs = spots_core::reasoning::receptacles(&src.scene, &prepared);
+    Ok(TrialRecord {
+        index: trial.index,
+        seed: trial.seed,
+        variant: trial.variant.clone(),
+        description: trial.description.clone(),
+        receptacles: recs.into_iter().map(|(i, _)| i.name).collect(),
+        truth: trial.truth.clone(),
+        judged: judge.judged(),
+        judge_seconds,
+        reasoning: decision.map(|d| ReasoningSummary {
+            reasoner: d.record.reasoner.clone(),
+            correct: d.record.chosen == trial.truth.receptacle,
+            chosen: d.record.chosen,
+            rationale: d.record.rationale,
+            tokens: d.record.tokens,
+            seconds: d.seconds,
+            warnings: d.record.warnings,
+        }),
+        methods,
+    })
+}
