@@ -187,41 +187,72 @@ pub fn support_points(scene: &PreparedScene, bi: usize, spacing: f64) -> Vec<DVe
     out
 }
 
-/// Places a candidate: lift above the point, check clearance, shape-cast down, leave `gap`.
+/// Places a candidate: lift above the point (as far as fits, up to `placement.lift`), check
+/// clearance, shape-cast down, leave `gap`.
+///
+/// The lift is found by a cast *up* from the target resting `gap` above the point: the
+/// target rises at most `lift`, and stops `gap` below the first obstacle above it, so a book
+/// fits under the next shelf board. When that resting pose itself overlaps something (the
+/// point is not on a surface, say), the full `lift` is tried instead. Either way the start
+/// pose never overlaps anything; if it would, the candidate is `Blocked`.
 pub fn place(scene: &PreparedScene, c: &Candidate) -> Placement {
     let pp = &scene.params.placement;
     let rot = c.rotation;
     let prot = to_ppose(&Pose::new(DVec3::ZERO, rot));
     let aabb = scene.target_shape.compute_aabb(&prot);
     let lowest = f64::from(aabb.mins.z);
-    let start = Pose::new(
-        DVec3::new(c.point[0], c.point[1], c.point[2] + pp.lift - lowest),
-        rot,
-    );
-    let pstart = to_ppose(&start);
+    let at = |lift: f64| {
+        Pose::new(
+            DVec3::new(c.point[0], c.point[1], c.point[2] + lift - lowest),
+            rot,
+        )
+    };
     let tshape = scene.target_shape.as_ref();
-    let obstacles = std::iter::once((PPose::IDENTITY, &scene.static_shape))
-        .chain(scene.loose_shapes.iter().map(|(p, s)| (*p, s)));
-    let mut best: Option<f32> = None;
-    let max_toi = (pp.lift + pp.max_drop) as f32;
-    for (opose, oshape) in obstacles {
-        if crate::prepare::penetrates(&pstart, &scene.target_shape, &opose, oshape) {
-            return Placement::Blocked;
+    let obstacles = || {
+        std::iter::once((PPose::IDENTITY, &scene.static_shape))
+            .chain(scene.loose_shapes.iter().map(|(p, s)| (*p, s)))
+    };
+    let overlaps = |pose: &Pose| {
+        let pp = to_ppose(pose);
+        obstacles().any(|(opose, oshape)| {
+            crate::prepare::penetrates(&pp, &scene.target_shape, &opose, oshape)
+        })
+    };
+    // The first hit of a cast from `from` along `dir` within `max` (m), over every obstacle.
+    let cast = |from: &Pose, dir: DVec3, max: f64| -> Option<f32> {
+        let pfrom = to_ppose(from);
+        obstacles()
+            .filter_map(|(opose, oshape)| {
+                parry3d::query::cast_shapes(
+                    &pfrom,
+                    to_pvec(dir),
+                    tshape,
+                    &opose,
+                    PVec3::ZERO,
+                    oshape.as_ref(),
+                    ShapeCastOptions::with_max_time_of_impact(max as f32),
+                )
+                .ok()
+                .flatten()
+                .map(|h| h.time_of_impact)
+            })
+            .reduce(f32::min)
+    };
+    let rest = at(pp.gap);
+    let lift = if pp.lift <= pp.gap || overlaps(&rest) {
+        pp.lift
+    } else {
+        let up = pp.lift - pp.gap;
+        match cast(&rest, DVec3::Z, up) {
+            Some(toi) => pp.gap + (f64::from(toi) - pp.gap).max(0.0),
+            None => pp.lift,
         }
-        let hit = parry3d::query::cast_shapes(
-            &pstart,
-            to_pvec(-DVec3::Z),
-            tshape,
-            &opose,
-            PVec3::ZERO,
-            oshape.as_ref(),
-            ShapeCastOptions::with_max_time_of_impact(max_toi),
-        );
-        if let Ok(Some(h)) = hit {
-            best = Some(best.map_or(h.time_of_impact, |b| b.min(h.time_of_impact)));
-        }
+    };
+    let start = at(lift);
+    if overlaps(&start) {
+        return Placement::Blocked;
     }
-    match best {
+    match cast(&start, -DVec3::Z, lift + pp.max_drop) {
         None => Placement::NoSupport,
         Some(toi) => {
             let drop = (f64::from(toi) - pp.gap).max(0.0);

@@ -356,8 +356,9 @@ fn default_target_name() -> String {
 /// Where to try placing the target. Candidates are points × orientations × yaws.
 ///
 /// Every candidate point marks a spot on (or just above) a support surface: the target,
-/// in each orientation, is lifted `params.placement.lift` above the point, then lowered by
-/// a shape cast until it touches, and left `params.placement.gap` above the contact.
+/// in each orientation, is lifted above the point (at most `params.placement.lift`, less
+/// under an obstacle), then lowered by a shape cast until it touches, and left
+/// `params.placement.gap` above the contact.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CandidateSpec {
@@ -618,8 +619,10 @@ impl Default for Criterion {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlacementParams {
-    /// The target's lowest point starts this far (m) above the candidate point before it is
-    /// lowered (default 0.05). A start pose that overlaps anything is rejected as `blocked`.
+    /// The target's lowest point starts at most this far (m) above the candidate point
+    /// before it is lowered (default 0.05): it is cast up from `gap` above the point and
+    /// stops `gap` below the first obstacle over it, so it fits under a shelf board. A start
+    /// pose that overlaps anything is rejected as `blocked`.
     pub lift: f64,
     /// Gap (m) left between the target and the support after lowering (default 0.002).
     pub gap: f64,

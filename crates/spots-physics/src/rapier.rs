@@ -5,7 +5,28 @@
 //! (that collider, any loose bodies, the target) so it only pays for the moving bodies.
 //! Mass properties come from `spots-core` (the same numbers MuJoCo gets), friction combines
 //! with the max rule (MuJoCo's), and gravity is -9.81 m/s² along z.
+//!
+//! Three contact-model choices make verdicts follow statics on ordinary geometry (see
+//! `docs/physics-truth.md` for the cases and what each costs):
+//!
+//! * **No contact clustering.** rapier merges the manifolds of a collider pair whose normals
+//!   agree and keeps four points by spread, counting points still up to the prediction
+//!   distance (2 cm) apart. A block on a 1 cm board lying on the floor kept the floor's
+//!   non-touching points and never came to rest.
+//! * **Coulomb friction** per contact point instead of rapier's default simplified model (one
+//!   friction force at the points' centroid plus a twist constraint): with a predicted,
+//!   non-touching point in the average, that model held a lying cylinder up with its centre
+//!   of mass centimetres past the end of its rails.
+//! * **Face helpers on hulls.** parry reports only the first four vertices of a hull face as
+//!   its contact feature, so the 32-gon base of a faceted can became a sliver at one side of
+//!   the rim and the can rocked for ever. Every hull face with more than four vertices gets
+//!   helper parts whose faces have at most four: for a moving body one quad spread over the
+//!   face (a pyramid from it to the hull's centroid, inside the hull); for the fixed
+//!   environment strips of quads that cover the face, slabs at most 5 mm thick just inside
+//!   it. Helpers never change the surface or the mass (colliders have density 0; mass
+//!   properties come from `spots-core`).
 
+use rapier3d::parry::shape::ConvexPolyhedron;
 use rapier3d::prelude::*;
 
 use spots_core::BackendError;
@@ -57,7 +78,7 @@ impl PhysicsBackend for RapierBackend {
         // The environment: one fixed collider over the shared static compound.
         let (friction, restitution) = env_material(scene);
         colliders.insert_with_parent(
-            ColliderBuilder::new(scene.static_shape.clone())
+            ColliderBuilder::new(with_face_helpers(&scene.static_shape, true))
                 .friction(friction as f32)
                 .restitution(restitution as f32)
                 .friction_combine_rule(CoefficientCombineRule::Max)
@@ -74,6 +95,9 @@ impl PhysicsBackend for RapierBackend {
             ..IntegrationParameters::default()
         };
         params.num_solver_iterations = self.options.solver_iterations.max(1);
+        // See the module docs: both defaults let non-touching predicted points carry load.
+        params.contact_clustering = false;
+        params.friction_model = FrictionModel::Coulomb;
         Ok(Box::new(RapierWorld {
             dt,
             params,
@@ -117,7 +141,7 @@ fn insert_dynamic(
             .can_sleep(false),
     );
     colliders.insert_with_parent(
-        ColliderBuilder::new(parry_compound(&b.parts))
+        ColliderBuilder::new(with_face_helpers(&parry_compound(&b.parts), false))
             .density(0.0)
             .friction(b.friction as f32)
             .restitution(b.restitution as f32)
@@ -127,6 +151,84 @@ fn insert_dynamic(
         bodies,
     );
     h
+}
+
+/// `shape` (a compound) with helper parts for every hull face of more than four vertices
+/// (see the module docs); `fixed` picks full coverage (the environment) over one quad per
+/// face (moving bodies).
+fn with_face_helpers(shape: &SharedShape, fixed: bool) -> SharedShape {
+    let Some(c) = shape.as_compound() else {
+        return shape.clone();
+    };
+    let mut parts: Vec<(rapier3d::parry::math::Pose, SharedShape)> = Vec::new();
+    let mut changed = false;
+    for (pose, s) in c.shapes() {
+        parts.push((*pose, s.clone()));
+        if let Some(h) = s.as_convex_polyhedron() {
+            for extra in face_helpers(h, fixed) {
+                parts.push((*pose, extra));
+                changed = true;
+            }
+        }
+    }
+    if changed {
+        SharedShape::compound(parts)
+    } else {
+        shape.clone()
+    }
+}
+
+/// Helper hulls, inside `h`, whose faces on `h`'s big faces have at most four vertices.
+fn face_helpers(h: &ConvexPolyhedron, fixed: bool) -> Vec<SharedShape> {
+    /// Thickness (m) of a fixed face's helper slabs, at most.
+    const SLAB: f32 = 0.005;
+    let pts = h.points();
+    let centroid = pts.iter().copied().sum::<Vector>() / pts.len() as f32;
+    let mut out = Vec::new();
+    for face in h.faces() {
+        let k = face.num_vertices_or_edges as usize;
+        if k <= 4 {
+            continue;
+        }
+        let i1 = face.first_vertex_or_edge as usize;
+        let poly: Vec<Vector> = h.vertices_adj_to_face()[i1..i1 + k]
+            .iter()
+            .map(|&v| pts[v as usize])
+            .collect();
+        if fixed {
+            // Strips of quads across the face (vertex pairs from both ends inwards), each a
+            // slab just inside the face.
+            let fc = poly.iter().copied().sum::<Vector>() / k as f32;
+            let depth = SLAB.min(0.25 * (fc - centroid).dot(face.normal).abs());
+            let (mut a, mut b) = (0, k - 1);
+            while b > a + 1 {
+                let mut q = vec![poly[a], poly[a + 1]];
+                if b - 1 > a + 1 {
+                    q.push(poly[b - 1]);
+                }
+                q.push(poly[b]);
+                let inner: Vec<Vector> = q
+                    .iter()
+                    .map(|p| *p + (fc - *p) * 0.05 - face.normal * depth)
+                    .collect();
+                q.extend(inner);
+                if let Some(s) = SharedShape::convex_hull(&q) {
+                    out.push(s);
+                }
+                a += 1;
+                b -= 1;
+            }
+        } else {
+            // One quad spread over the face (vertices 0, k/4, k/2, 3k/4), as a pyramid to
+            // the hull's centroid.
+            let mut q: Vec<Vector> = (0..4).map(|j| poly[j * k / 4]).collect();
+            q.push(centroid);
+            if let Some(s) = SharedShape::convex_hull(&q) {
+                out.push(s);
+            }
+        }
+    }
+    out
 }
 
 struct RapierWorld {
