@@ -23,10 +23,10 @@
 //!   edges (about 0.3 rad/s, 2 degrees) when the rollout ends, so "at rest" measures the
 //!   engine's dissipation, not the placement (`a_book_alone_on_a_floor_is_stable`);
 //! * its own contact model: a contact time constant of 5 ms, fixed rather than tied to the
-//!   timestep. The MuJoCo backend's default, twice the timestep, is the stiffest contact
-//!   MuJoCo integrates; at the judge's 1 ms a tapped book then rocks on its edges for over a
-//!   second instead of settling (see `docs/benchmark.md`). 5 ms is still stiffer than the
-//!   verifier's MuJoCo contacts (8.3 ms at 1/240 s), so nothing sinks into its support.
+//!   timestep. Twice the timestep is the stiffest contact MuJoCo integrates; at the judge's
+//!   1 ms a tapped book then rocks on its edges for over a second instead of settling (see
+//!   `docs/benchmark.md`). 5 ms is stiffer than the verifier's MuJoCo contacts (16.7 ms, four
+//!   timesteps at 1/240 s), so nothing sinks into its support.
 //!
 //! Verdicts are memoised per trial by the pose's exact bits, so a pose that two methods
 //! both return is judged once, with the same kicks, and gets the same verdict.

@@ -14,7 +14,7 @@
 //! | `friction_slope` | a box on a ramp of angle θ, friction μ | stays iff tan θ < μ |
 //! | `faceted_mesh` | n-gon prisms and cups (OBJ and STL, n = 8..64) upright on a table, a tray or a shelf | stays |
 //! | `stacked_supports` | boards, trays, mats and plates lying on tables and floors, touching or overlapping, a target on top | stays |
-//! | `symmetric` | a ball in a pit (stays), a ball on a slope (rolls away), a can spun about its axis (stays) | as said |
+//! | `symmetric` | a ball in a square pit narrower than it (stays), a ball on a slope (rolls away), a can spun about its axis (stays) | as said |
 //! | `concave_mesh` | a mug (convex decomposition) upright on a flat base, or upside down over a peg | stays |
 //!
 //! Verdicts come from [`spots_core::verify`] with the scene's default parameters and no
@@ -325,7 +325,38 @@ pub fn case_seed(seed: u64, family: Family, index: usize) -> u64 {
 /// A generated scene that fails validation (a generator bug), or a mesh that cannot be written.
 pub fn generate(family: Family, index: usize, seed: u64, dir: &Path) -> Result<Case, BenchError> {
     let cseed = case_seed(seed, family, index);
-    let mut d = Draw(ChaCha8Rng::seed_from_u64(cseed));
+    // A drawn mesh that the geometry stage rejects (parry's convex decomposition fails on a
+    // few) is drawn again, from a derived seed; the case stays deterministic.
+    let mut last = None;
+    for attempt in 0..8u64 {
+        let draw_seed = if attempt == 0 {
+            cseed
+        } else {
+            crate::scenarios::mix(cseed ^ attempt)
+        };
+        let case = draw_case(family, index, cseed, draw_seed, dir)?;
+        match spots_core::prepare::PreparedScene::new(&case.source) {
+            Ok(_) => return Ok(case),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(BenchError::Generator {
+        what: format!("truth case {}_{index}", family.name()),
+        message: format!(
+            "no drawable scene in 8 attempts: {}",
+            last.map_or_else(String::new, |e| e.to_string())
+        ),
+    })
+}
+
+fn draw_case(
+    family: Family,
+    index: usize,
+    cseed: u64,
+    draw_seed: u64,
+    dir: &Path,
+) -> Result<Case, BenchError> {
+    let mut d = Draw(ChaCha8Rng::seed_from_u64(draw_seed));
     let meshes = Meshes { dir };
     let tag = format!("{}_{index}", family.name());
     let g = match family {
@@ -707,39 +738,52 @@ fn stacked_supports(d: &mut Draw, m: &Meshes<'_>, tag: &str) -> Result<Gen, Benc
 fn symmetric(d: &mut Draw) -> Gen {
     match d.pick(&[0, 0, 1, 2]) {
         0 => {
-            // A ball in a pit: an inverted pyramid of four boards sloping `alpha` up from
-            // its bottom point (the origin); the ball starts off-centre and rolls there.
-            let alpha = d.uniform(8.0, 16.0).to_radians();
-            let r = d.uniform(0.02, 0.04);
-            let half = 0.15;
-            let objects = [0.0f64, 90.0, 180.0, 270.0]
-                .into_iter()
-                .enumerate()
-                .map(|(i, yaw)| {
-                    let q =
-                        DQuat::from_rotation_z(yaw.to_radians()) * DQuat::from_rotation_y(-alpha);
-                    let c = q * DVec3::new(half, 0.0, -0.01);
-                    fixed_box(
-                        &format!("pit{i}"),
-                        "pit",
-                        c,
-                        q,
-                        [2.0 * half, 2.0 * half, 0.02],
-                    )
-                })
-                .collect();
-            // Within 1.5 cm of the bottom: its drift stays well inside the 3 cm limit.
+            // A ball in a pit: a square hole of side `side` (less than the ball's diameter)
+            // in a board, the ball started off-centre on the hole's edge; it rolls in and
+            // rests on the four edges, a little lower.
+            let r = d.uniform(0.02, 0.045);
+            let side = d.uniform(0.9, 1.6) * r;
+            let top = d.uniform(0.3, 0.9);
+            let (w, t) = (0.3, 0.02);
+            let z = top - t / 2.0;
+            let strip = |name: &str, c: DVec3, size: [f64; 3]| {
+                fixed_box(name, "board", c, DQuat::IDENTITY, size)
+            };
+            let off_x = side / 2.0 + (w - side) / 4.0;
+            let objects = vec![
+                strip(
+                    "board_px",
+                    DVec3::new(off_x, 0.0, z),
+                    [(w - side) / 2.0, w, t],
+                ),
+                strip(
+                    "board_nx",
+                    DVec3::new(-off_x, 0.0, z),
+                    [(w - side) / 2.0, w, t],
+                ),
+                strip(
+                    "board_py",
+                    DVec3::new(0.0, off_x, z),
+                    [side, (w - side) / 2.0, t],
+                ),
+                strip(
+                    "board_ny",
+                    DVec3::new(0.0, -off_x, z),
+                    [side, (w - side) / 2.0, t],
+                ),
+            ];
+            // Off-centre by 3 to 10 mm: the rest pose is within about 2 cm of the start,
+            // well inside the 3 cm drift limit.
             let a = d.uniform(0.0, std::f64::consts::TAU);
-            let off = d.uniform(0.003, 0.015);
+            let off = d.uniform(0.003, 0.01).min(0.3 * side);
             Gen::new(
                 format!(
-                    "ball r {r:.3} m, {off:.3} m from the bottom of a {:.1} deg pit",
-                    alpha.to_degrees()
+                    "ball r {r:.3} m started {off:.3} m off the centre of a {side:.3} m square pit"
                 ),
                 true,
                 objects,
                 target(json!({"type": "sphere", "radius": r6(r)}), DQuat::IDENTITY),
-                DVec3::new(off * a.cos(), off * a.sin(), 1.5 * off * alpha.tan()),
+                DVec3::new(off * a.cos(), off * a.sin(), top),
             )
         }
         1 => {
@@ -949,21 +993,43 @@ pub struct TruthReport {
 }
 
 /// Runs `cases` cases of each of `families` on every backend, on the current rayon pool.
+/// With `keep`, every case's scene (`<family>_<index>.json`) and meshes are written into
+/// that directory, to be run again with `spots-cli verify`; otherwise they live in a
+/// temporary directory.
 ///
 /// # Errors
-/// A generator bug, or a pipeline failure on a case.
+/// A generator bug, a file that cannot be written, or a pipeline failure on a case.
 pub fn run(
     families: &[Family],
     cases: usize,
     seed: u64,
     backends: &[&dyn PhysicsBackend],
+    keep: Option<&Path>,
 ) -> Result<TruthReport, BenchError> {
     let t0 = std::time::Instant::now();
-    let dir = crate::tempfile_dir()?;
+    let tmp;
+    let dir = match keep {
+        Some(d) => d,
+        None => {
+            tmp = crate::tempfile_dir()?;
+            tmp.path()
+        }
+    };
     let mut all = Vec::new();
     for &f in families {
         for i in 0..cases {
-            all.push(generate(f, i, seed, dir.path())?);
+            let c = generate(f, i, seed, dir)?;
+            if keep.is_some() {
+                let path = dir.join(format!("{}_{i}.json", f.name()));
+                let text = serde_json::to_string_pretty(&c.source.scene).map_err(|e| {
+                    BenchError::Generator {
+                        what: format!("truth case {}_{i}", f.name()),
+                        message: format!("cannot be written as JSON: {e}"),
+                    }
+                })?;
+                std::fs::write(&path, text).map_err(|source| BenchError::Io { path, source })?;
+            }
+            all.push(c);
         }
     }
     let records: Vec<CaseRecord> = all

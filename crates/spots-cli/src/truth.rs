@@ -33,6 +33,10 @@ pub struct TruthArgs {
     /// Write the full report as JSON to this file (atomically).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Also write every case's scene (`<family>_<index>.json`) and meshes into this
+    /// directory (created if missing), to rerun one with `spots-cli verify`.
+    #[arg(long)]
+    pub scenes: Option<PathBuf>,
     /// Exit 1 when any engine's accuracy in any family is below this fraction.
     #[arg(long)]
     pub min_accuracy: Option<f64>,
@@ -102,8 +106,13 @@ pub fn run(a: &TruthArgs) -> Result<(), CliError> {
         .build()
         .context("starting worker threads")
         .map_err(CliError::runtime)?;
+    if let Some(d) = &a.scenes {
+        std::fs::create_dir_all(d)
+            .with_context(|| format!("--scenes: creating {}", d.display()))
+            .map_err(CliError::runtime)?;
+    }
     let report = pool
-        .install(|| truth::run(&families, a.cases, a.seed, &refs))
+        .install(|| truth::run(&families, a.cases, a.seed, &refs, a.scenes.as_deref()))
         .map_err(bench_error)?;
     if let Some(out) = &a.json {
         let text = serde_json::to_string_pretty(&report)

@@ -19,6 +19,10 @@ use crate::error::SceneError;
 use crate::math::{DQuat, DVec3, Pose, quat_from_rpy_deg, quat_from_wxyz};
 use crate::scene::{Geometry, MeshCollision, PoseSpec};
 
+/// Mesh parts (hulls) of less volume than this, m³ (1 mm³), are dropped: flat pieces that a
+/// convex decomposition can leave.
+pub const MIN_PART_VOLUME: f64 = 1e-9;
+
 /// A convex primitive in its own frame. Cylinders and capsules are along local z.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ConvexShape {
@@ -370,9 +374,19 @@ fn mesh_parts(
                 max_convex_hulls: *max_parts,
                 ..VHACDParameters::default()
             };
-            let decomp = VHACD::decompose(&params, &pv, &tris, true);
-            decomp
-                .compute_exact_convex_hulls(&pv, &tris)
+            // parry's VHACD can panic on some inputs (an unwrap in its clipping-plane search);
+            // that is this mesh's error, not a crash.
+            let hulls = std::panic::catch_unwind(|| {
+                VHACD::decompose(&params, &pv, &tris, true).compute_exact_convex_hulls(&pv, &tris)
+            })
+            .map_err(|_| {
+                format!(
+                    "{}: convex decomposition failed inside parry's VHACD; try another \
+                     `resolution` or `concavity`",
+                    path.display()
+                )
+            })?;
+            hulls
                 .into_iter()
                 .map(|(pts, _)| {
                     pts.into_iter()
@@ -390,7 +404,9 @@ fn mesh_parts(
                 points: Arc::new(pts),
             },
         };
-        if part.shape.to_parry().is_some() {
+        // A flat (coplanar) piece of a decomposition has no volume and no hull MuJoCo can
+        // build; it adds nothing to the collision surface that its neighbours do not.
+        if part.shape.to_parry().is_some() && part.shape.volume() > MIN_PART_VOLUME {
             parts.push(part);
         }
     }

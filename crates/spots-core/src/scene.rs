@@ -483,8 +483,10 @@ pub struct MujocoParams {
     /// a flat face gets a contact patch instead of one point that rocks.
     pub multiccd: bool,
     /// Time constant of the contacts' spring-damper in seconds (MuJoCo's `solref[0]`).
-    /// Default (absent): `2 * timestep`, the stiffest contact MuJoCo integrates stably. MuJoCo's
-    /// own default, 0.02 s, lets a plate dropping into a rack sink millimetres into it.
+    /// Default (absent): `4 * timestep` (1/60 s at the default timestep). Stiffer contacts
+    /// chatter: at `2 * timestep`, the stiffest MuJoCo integrates, a box resting across a
+    /// ledge's edge vibrated at 0.2 to 0.9 rad/s and never came to rest. MuJoCo's own
+    /// default, 0.02 s, is about as soft; see docs/mujoco.md.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_time_constant: Option<f64>,
 }

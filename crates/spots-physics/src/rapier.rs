@@ -9,10 +9,11 @@
 //! Three contact-model choices make verdicts follow statics on ordinary geometry (see
 //! `docs/physics-truth.md` for the cases and what each costs):
 //!
-//! * **No contact clustering.** rapier merges the manifolds of a collider pair whose normals
-//!   agree and keeps four points by spread, counting points still up to the prediction
-//!   distance (2 cm) apart. A block on a 1 cm board lying on the floor kept the floor's
-//!   non-touching points and never came to rest.
+//! * **A 5 mm contact prediction distance** ([`PREDICTION_DISTANCE`]; this rapier's default is
+//!   2 cm). rapier clusters the manifolds of a collider pair whose normals agree and keeps
+//!   four points by spread, counting points up to the prediction distance apart: a block on
+//!   a 1 cm board lying on the floor kept the floor's non-touching points and never came to
+//!   rest. (Turning clustering off fixes that too, at three times the cost on a dish rack.)
 //! * **Coulomb friction** per contact point instead of rapier's default simplified model (one
 //!   friction force at the points' centroid plus a twist constraint): with a predicted,
 //!   non-touching point in the average, that model held a lying cylinder up with its centre
@@ -34,6 +35,10 @@ use spots_core::geometry::{MassProps, parry_compound, to_ppose, to_pvec};
 use spots_core::math::{DQuat, DVec3, Pose};
 use spots_core::physics::{BodyState, PhysicsBackend, PhysicsWorld, TargetSim};
 use spots_core::prepare::{Body, PreparedScene};
+
+/// Contact prediction distance of the rapier backend, metres (see the module docs): contacts
+/// are tracked from this far apart, enough for the 2 mm a target falls in one step at 0.5 m/s.
+pub const PREDICTION_DISTANCE: f32 = 0.005;
 
 /// Solver settings of the rapier backend.
 #[derive(Clone, Debug, PartialEq)]
@@ -95,8 +100,8 @@ impl PhysicsBackend for RapierBackend {
             ..IntegrationParameters::default()
         };
         params.num_solver_iterations = self.options.solver_iterations.max(1);
-        // See the module docs: both defaults let non-touching predicted points carry load.
-        params.contact_clustering = false;
+        // See the module docs: the defaults let non-touching predicted points carry load.
+        params.normalized_prediction_distance = PREDICTION_DISTANCE;
         params.friction_model = FrictionModel::Coulomb;
         Ok(Box::new(RapierWorld {
             dt,

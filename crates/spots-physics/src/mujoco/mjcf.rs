@@ -123,13 +123,14 @@ fn options_xml(timestep: f64, o: &MujocoParams) -> String {
     s
 }
 
-/// The contacts' time constant: `params.mujoco.contact_time_constant`, else twice the timestep.
+/// The contacts' time constant: `params.mujoco.contact_time_constant`, else four timesteps
+/// (stiffer contacts chatter; see `MujocoParams::contact_time_constant`).
 pub fn contact_time_constant(scene: &PreparedScene) -> f64 {
     scene
         .params
         .mujoco
         .contact_time_constant
-        .unwrap_or(2.0 * scene.params.timestep)
+        .unwrap_or(4.0 * scene.params.timestep)
 }
 
 fn write_free_body(
@@ -184,7 +185,10 @@ fn write_geoms(out: &mut String, assets: &mut String, b: &Body, prefix: &str, tc
     }
 }
 
-/// The `type`/`size` (or `mesh`) attributes of a part; hulls add a mesh asset.
+/// Sides of the hull that stands in for a cylinder (see [`geom_shape`]).
+pub const CYLINDER_SIDES: usize = 48;
+
+/// The `type`/`size` (or `mesh`) attributes of a part; hulls and cylinders add a mesh asset.
 fn geom_shape(p: &ConvexPart, mesh_name: &str, assets: &mut String) -> String {
     match &p.shape {
         ConvexShape::Box { half_extents } => {
@@ -194,11 +198,26 @@ fn geom_shape(p: &ConvexPart, mesh_name: &str, assets: &mut String) -> String {
         ConvexShape::Cylinder {
             radius,
             half_length,
-        } => format!(
-            "type=\"cylinder\" size=\"{} {}\"",
-            num(*radius),
-            num(*half_length)
-        ),
+        } => {
+            // A hull of CYLINDER_SIDES sides inscribed in the cylinder, not MuJoCo's
+            // cylinder: MuJoCo collides a cylinder with a box or a hull by general convex
+            // collision, and with `multiccd` the extra contacts of a lying cylinder include
+            // points past the end of its support, which held a cylinder up with its centre of
+            // mass 7 cm past the end of its rails. A hull gets correct contact patches.
+            // The radius error is r (1 - cos(pi / 48)), 0.2 %.
+            let mut v = String::new();
+            for k in 0..CYLINDER_SIDES {
+                let a = std::f64::consts::TAU * k as f64 / CYLINDER_SIDES as f64;
+                for z in [-*half_length, *half_length] {
+                    if !v.is_empty() {
+                        v.push(' ');
+                    }
+                    v.push_str(&vec3(DVec3::new(radius * a.cos(), radius * a.sin(), z)));
+                }
+            }
+            let _ = writeln!(assets, "    <mesh name=\"{mesh_name}\" vertex=\"{v}\"/>");
+            format!("type=\"mesh\" mesh=\"{mesh_name}\"")
+        }
         ConvexShape::Capsule {
             radius,
             half_length,
