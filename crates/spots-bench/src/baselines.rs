@@ -218,7 +218,7 @@ pub fn spots_and_stability_only(
     // depends on r_r or beta), new weights. On its own it would cost the same verify run
     // without the reasoner: candidates, rollouts and one density stage over the same stable
     // points.
-    let stab = spots_core::pipeline::resample(&run, 1.0, None)?;
+    let stab = spots_core::pipeline::resample(&run, backend, 1.0, None)?;
     let stability_only = Outcome {
         method: Method::StabilityOnly,
         seconds: verify_seconds,
@@ -465,11 +465,12 @@ mod tests {
         };
         let run = spots_core::verify(src, &backend, &opts, &|_| {}).expect("spots");
         // The same weights give the same samples...
-        let same = spots_core::pipeline::resample(&run, run.result.params.beta, Some(&region))
-            .expect("resample");
+        let same =
+            spots_core::pipeline::resample(&run, &backend, run.result.params.beta, Some(&region))
+                .expect("resample");
         assert_eq!(same.candidates, run.result.candidates);
         // ...and beta = 1 without reasoning gives what a fresh stability-only run returns.
-        let stab = spots_core::pipeline::resample(&run, 1.0, None).expect("resample");
+        let stab = spots_core::pipeline::resample(&run, &backend, 1.0, None).expect("resample");
         let fresh = spots_core::verify(
             src,
             &backend,

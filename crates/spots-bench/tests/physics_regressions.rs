@@ -17,7 +17,11 @@ fn backends() -> Vec<Box<dyn PhysicsBackend>> {
 }
 
 /// Verifies `scene` (written into `dir`) on `backend`: (stable, tested, ends).
-fn verdicts(dir: &Path, scene: &Value, backend: &dyn PhysicsBackend) -> Vec<(bool, EndReason, f64)> {
+fn verdicts(
+    dir: &Path,
+    scene: &Value,
+    backend: &dyn PhysicsBackend,
+) -> Vec<(bool, EndReason, f64)> {
     let path = dir.join("scene.json");
     std::fs::write(&path, scene.to_string()).expect("write scene");
     let src = spots_core::load_scene(&path).expect("scene loads");
@@ -118,7 +122,11 @@ fn a_lying_cylinder_past_the_end_of_its_rails_falls_and_one_over_them_stays() {
         }
         for off in [-0.03, -0.06] {
             let v = verdicts(dir.path(), &rails_with_cylinder(off), b.as_ref());
-            assert!(v[0].0, "{} dropped it {off} m over the rails: {v:?}", b.name());
+            assert!(
+                v[0].0,
+                "{} dropped it {off} m over the rails: {v:?}",
+                b.name()
+            );
         }
     }
 }

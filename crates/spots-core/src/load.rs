@@ -507,6 +507,16 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
     if p.samples == 0 {
         return Err(SceneError::new("params.samples", "must be at least 1"));
     }
+    if p.confirmations > crate::rollout::MAX_CONFIRMATIONS {
+        return Err(SceneError::new(
+            "params.confirmations",
+            format!(
+                "must be at most {}, got {}",
+                crate::rollout::MAX_CONFIRMATIONS,
+                p.confirmations
+            ),
+        ));
+    }
     let m = &p.mujoco;
     if m.iterations == 0 {
         return Err(SceneError::new(

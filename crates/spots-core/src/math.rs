@@ -110,6 +110,17 @@ pub struct PoseOut {
     pub quaternion: [f64; 4],
 }
 
+impl PoseOut {
+    /// The pose again (exactly the one it was made from).
+    pub fn to_pose(&self) -> Pose {
+        let [w, x, y, z] = self.quaternion;
+        Pose::new(
+            DVec3::from_array(self.position),
+            DQuat::from_xyzw(x, y, z, w),
+        )
+    }
+}
+
 impl From<&Pose> for PoseOut {
     fn from(p: &Pose) -> Self {
         PoseOut {

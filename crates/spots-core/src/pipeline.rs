@@ -143,6 +143,11 @@ pub struct Stats {
     pub uniform_weights: bool,
     /// True when samples were drawn only among stable points in the reasoner's receptacle.
     pub restricted_to_receptacle: bool,
+    /// Drawn candidates and modes that passed their `params.confirmations` confirmation
+    /// rollouts (each returned pose is one of them).
+    pub confirmed: usize,
+    /// Drawn candidates and modes that failed a confirmation rollout and were dropped.
+    pub dropped: usize,
 }
 
 /// The result of a query.
@@ -229,6 +234,9 @@ pub fn verify(
     let rollout_seconds = tr.elapsed().as_secs_f64();
 
     // rollouts -> rewards -> density -> samples
+    let confirm = |todo: &[(usize, crate::math::Pose)]| {
+        rollout::confirm_all(world.as_ref(), todo, &params, &scene.symmetry)
+    };
     let Sampled {
         r_r,
         weights,
@@ -237,7 +245,16 @@ pub fn verify(
         modes,
         uniform_weights,
         restricted,
-    } = sample_stage(&scene, &cands, &rollouts, reasonable.as_ref(), &params)?;
+        confirmed,
+        dropped,
+    } = sample_stage(
+        &scene,
+        &cands,
+        &rollouts,
+        reasonable.as_ref(),
+        &params,
+        &confirm,
+    )?;
 
     let mut ends = std::collections::BTreeMap::new();
     for r in &rollouts {
@@ -278,6 +295,8 @@ pub fn verify(
         threads: rayon::current_num_threads(),
         uniform_weights,
         restricted_to_receptacle: restricted,
+        confirmed,
+        dropped,
     };
     Ok(VerifyRun {
         result: VerifyResult {
@@ -304,16 +323,25 @@ struct Sampled {
     modes: Vec<ReturnedCandidate>,
     uniform_weights: bool,
     restricted: bool,
+    confirmed: usize,
+    dropped: usize,
 }
 
+/// Runs the confirmation rollouts of `(candidate index, start pose)` pairs: true for each
+/// one that passed them all.
+type Confirm<'a> =
+    dyn Fn(&[(usize, crate::math::Pose)]) -> Result<Vec<bool>, crate::BackendError> + 'a;
+
 /// rollouts -> rewards -> density -> samples: everything after the simulation, shared by
-/// [`verify`] and [`resample`].
+/// [`verify`] and [`resample`]. Every drawn candidate and mode is confirmed by `confirm`
+/// before it is returned; failures are dropped and the next draw taken.
 fn sample_stage(
     scene: &PreparedScene,
     cands: &[Candidate],
     rollouts: &[Rollout],
     reasonable: Option<&Reasonableness>,
     params: &Params,
+    confirm: &Confirm<'_>,
 ) -> Result<Sampled, SpotsError> {
     // rollouts -> rewards
     let r_r: Vec<f64> = cands
@@ -339,6 +367,8 @@ fn sample_stage(
     let mut modes = Vec::new();
     let mut uniform_weights = false;
     let mut restricted = false;
+    // Confirmation verdicts by index into `stable_idx`.
+    let mut verdict: std::collections::BTreeMap<usize, bool> = Default::default();
     if !stable_idx.is_empty() {
         let pts: Vec<[f64; 3]> = stable_idx
             .iter()
@@ -385,12 +415,23 @@ fn sample_stage(
             let mut chosen: Vec<usize> = Vec::new();
             let want = params.samples.min(eligible.len());
             let mut draws = 0;
+            // Draw in batches of as many new candidates as are still wanted, confirm the
+            // batch (in parallel), keep those that pass; the batches depend only on the seed
+            // and the verdicts, so the result does not depend on the thread count.
             while chosen.len() < want && draws < 100 * want {
-                draws += 1;
-                let k = eligible[sampler.nearest(sampler.sample(&mut rng))];
-                if !chosen.contains(&k) {
-                    chosen.push(k);
+                let mut batch: Vec<usize> = Vec::new();
+                while chosen.len() + batch.len() < want && draws < 100 * want {
+                    draws += 1;
+                    let k = eligible[sampler.nearest(sampler.sample(&mut rng))];
+                    if !chosen.contains(&k)
+                        && !batch.contains(&k)
+                        && verdict.get(&k) != Some(&false)
+                    {
+                        batch.push(k);
+                    }
                 }
+                confirm_batch(&batch, &mut verdict, &stable_idx, rollouts, params, confirm)?;
+                chosen.extend(batch.into_iter().filter(|k| verdict[k]));
             }
             chosen.sort_by(|a, b| dens[*b].total_cmp(&dens[*a]).then(a.cmp(b)));
             let make = |k: usize| {
@@ -399,14 +440,29 @@ fn sample_stage(
             };
             returned = chosen.into_iter().map(make).collect();
             let edens: Vec<f64> = eligible.iter().map(|&k| dens[k]).collect();
-            modes = sampler
+            // The density's modes, best first, each confirmed like a draw.
+            let mut pending: std::collections::VecDeque<usize> = sampler
                 .modes(&edens)
                 .into_iter()
-                .take(params.modes)
-                .map(|m| make(eligible[m]))
+                .map(|m| eligible[m])
                 .collect();
+            let mut mode_ks: Vec<usize> = Vec::new();
+            while mode_ks.len() < params.modes && !pending.is_empty() {
+                let need = params.modes - mode_ks.len();
+                let batch: Vec<usize> = pending.drain(..need.min(pending.len())).collect();
+                let todo: Vec<usize> = batch
+                    .iter()
+                    .copied()
+                    .filter(|k| !verdict.contains_key(k))
+                    .collect();
+                confirm_batch(&todo, &mut verdict, &stable_idx, rollouts, params, confirm)?;
+                mode_ks.extend(batch.into_iter().filter(|k| verdict[k]));
+            }
+            modes = mode_ks.into_iter().map(make).collect();
         }
     }
+    let confirmed = verdict.values().filter(|v| **v).count();
+    let dropped = verdict.len() - confirmed;
 
     Ok(Sampled {
         r_r,
@@ -416,21 +472,67 @@ fn sample_stage(
         modes,
         uniform_weights,
         restricted,
+        confirmed,
+        dropped,
     })
 }
 
+/// Confirms the candidates `batch` (indices into `stable_idx`) not yet in `verdict`, and
+/// records their verdicts. With `params.confirmations == 0` every one passes.
+fn confirm_batch(
+    batch: &[usize],
+    verdict: &mut std::collections::BTreeMap<usize, bool>,
+    stable_idx: &[usize],
+    rollouts: &[Rollout],
+    params: &Params,
+    confirm: &Confirm<'_>,
+) -> Result<(), SpotsError> {
+    let todo: Vec<usize> = batch
+        .iter()
+        .copied()
+        .filter(|k| !verdict.contains_key(k))
+        .collect();
+    if todo.is_empty() {
+        return Ok(());
+    }
+    if params.confirmations == 0 {
+        for k in todo {
+            verdict.insert(k, true);
+        }
+        return Ok(());
+    }
+    let starts: Vec<(usize, crate::math::Pose)> = todo
+        .iter()
+        .map(|&k| {
+            let i = stable_idx[k];
+            let start = rollouts[i]
+                .start
+                .map(|s| s.to_pose())
+                .unwrap_or(crate::math::Pose::IDENTITY);
+            (i, start)
+        })
+        .collect();
+    let ok = confirm(&starts)?;
+    for (k, ok) in todo.into_iter().zip(ok) {
+        verdict.insert(k, ok);
+    }
+    Ok(())
+}
+
 /// Draws the samples again from a finished run's rollouts, with another `beta` and another
-/// reasonable receptacle (`None`: `r_r = 0` everywhere), simulating nothing. Candidates,
-/// placements and rollouts do not depend on either, so this is exactly what [`verify`]
-/// returns for the same scene and options with that `beta` and receptacle given through
-/// [`VerifyOptions::reasonable`] (a benchmark uses it to measure "stability only" on the
-/// very rollouts of the full method). `stats` still describe the original run's simulation
-/// and timing; `reasoning` is `None`.
+/// reasonable receptacle (`None`: `r_r = 0` everywhere), re-simulating none of them: only
+/// the confirmation rollouts of the newly drawn poses run, on `backend` (the run's own).
+/// Candidates, placements and rollouts do not depend on either, so this is exactly what
+/// [`verify`] returns for the same scene and options with that `beta` and receptacle given
+/// through [`VerifyOptions::reasonable`] (a benchmark uses it to measure "stability only" on
+/// the very rollouts of the full method). `stats` still describe the original run's
+/// simulation and timing, apart from `confirmed` and `dropped`; `reasoning` is `None`.
 ///
 /// # Errors
-/// Density errors (as [`verify`]).
+/// Density and backend errors (as [`verify`]).
 pub fn resample(
     run: &VerifyRun,
+    backend: &dyn PhysicsBackend,
     beta: f64,
     reasonable: Option<&Reasonableness>,
 ) -> Result<VerifyResult, SpotsError> {
@@ -442,7 +544,18 @@ pub fn resample(
         .iter()
         .map(|t| t.candidate.clone())
         .collect();
-    let s = sample_stage(&run.scene, &cands, &run.rollouts, reasonable, &params)?;
+    let world = backend.build_world(&run.scene)?;
+    let confirm = |todo: &[(usize, crate::math::Pose)]| {
+        rollout::confirm_all(world.as_ref(), todo, &params, &run.scene.symmetry)
+    };
+    let s = sample_stage(
+        &run.scene,
+        &cands,
+        &run.rollouts,
+        reasonable,
+        &params,
+        &confirm,
+    )?;
     let mut result = run.result.clone();
     for (i, t) in result.tested.iter_mut().enumerate() {
         t.reasonableness = s.r_r[i];
@@ -453,6 +566,8 @@ pub fn resample(
     result.modes = s.modes;
     result.stats.uniform_weights = s.uniform_weights;
     result.stats.restricted_to_receptacle = s.restricted;
+    result.stats.confirmed = s.confirmed;
+    result.stats.dropped = s.dropped;
     result.reasoning = None;
     result.params = params;
     Ok(result)

@@ -118,8 +118,12 @@ impl Schedule {
 
 /// The seeded kicks of one candidate: identical for a given `(seed, index)`, whatever thread runs it.
 pub fn kicks(seed: u64, index: usize, p: &Params, sched: &Schedule) -> Vec<Kick> {
+    kicks_on_stream(seed, index as u64, p, sched)
+}
+
+fn kicks_on_stream(seed: u64, stream: u64, p: &Params, sched: &Schedule) -> Vec<Kick> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(index as u64);
+    rng.set_stream(stream);
     let n = p.perturbation.kicks as usize;
     let span = sched.perturb_samples / 2;
     (0..n)
@@ -233,6 +237,73 @@ pub fn run_one(
         steps,
         end_speed: speed,
     })
+}
+
+/// The most confirmation rollouts a scene may ask for (`params.confirmations`).
+pub const MAX_CONFIRMATIONS: usize = 32;
+
+/// Kick strength of confirmation `j` of `n`, as a multiple of `params.perturbation`: evenly
+/// from 0.5 to 1.5 (1.0 for a single one).
+pub fn confirmation_scale(j: usize, n: usize) -> f64 {
+    if n <= 1 {
+        1.0
+    } else {
+        0.5 + j as f64 / (n - 1) as f64
+    }
+}
+
+/// The kicks of confirmation `j` of candidate `index`: the same schedule as its first
+/// rollout, directions from a stream of their own, strengths scaled by
+/// [`confirmation_scale`].
+pub fn confirmation_kicks(
+    seed: u64,
+    index: usize,
+    j: usize,
+    p: &Params,
+    sched: &Schedule,
+) -> Vec<Kick> {
+    // Streams of confirmations start above every candidate index (at most 2^40).
+    let stream = index as u64 | ((j as u64 + 1) << 40);
+    let scale = confirmation_scale(j, p.confirmations);
+    let mut k = kicks_on_stream(seed, stream, p, sched);
+    for kick in &mut k {
+        kick.dv *= scale;
+        kick.dw *= scale;
+    }
+    k
+}
+
+/// Runs the `params.confirmations` confirmation rollouts of each `(index, start)`, fanned out
+/// with rayon; a candidate is confirmed when all of them are stable.
+///
+/// # Errors
+/// The first backend failure.
+pub fn confirm_all(
+    world: &dyn PhysicsWorld,
+    todo: &[(usize, Pose)],
+    p: &Params,
+    symmetry: &Symmetry,
+) -> Result<Vec<bool>, BackendError> {
+    let sched = Schedule::new(world.timestep(), p);
+    let n = p.confirmations;
+    let jobs: Vec<(usize, usize)> = (0..todo.len())
+        .flat_map(|t| (0..n).map(move |j| (t, j)))
+        .collect();
+    let ok: Vec<bool> = jobs
+        .par_iter()
+        .map_init(
+            || world.new_sim(),
+            |sim, &(t, j)| {
+                let (index, start) = &todo[t];
+                let sim = sim.as_mut().map_err(|e| e.clone())?;
+                let k = confirmation_kicks(p.seed, *index, j, p, &sched);
+                run_one(sim.as_mut(), start, &k, &sched, p, symmetry).map(|r| r.stable)
+            },
+        )
+        .collect::<Result<_, _>>()?;
+    Ok((0..todo.len())
+        .map(|t| ok[t * n..(t + 1) * n].iter().all(|x| *x))
+        .collect())
 }
 
 /// Runs every candidate's rollout, fanned out with rayon on the current thread pool; the

@@ -430,6 +430,12 @@ pub struct Params {
     pub samples: usize,
     /// Number of distinct density modes reported (default 5).
     pub modes: usize,
+    /// Confirmation rollouts of every returned pose (default 4, at most 32; 0 turns them
+    /// off). Before a drawn candidate (or a mode) is returned it must pass this many more
+    /// rollouts from its start pose, each with its own seeded kicks: other directions, and
+    /// strengths from 0.5 to 1.5 times `perturbation` (evenly spread). One that fails is
+    /// dropped and the next draw is taken; `stats.confirmed` and `stats.dropped` count them.
+    pub confirmations: usize,
     /// Solver and contact settings of the MuJoCo backend (the rapier backend ignores them).
     pub mujoco: MujocoParams,
 }
@@ -452,6 +458,7 @@ impl Default for Params {
             kde_bandwidth: 0.03,
             samples: 10,
             modes: 5,
+            confirmations: 4,
             mujoco: MujocoParams::default(),
         }
     }
