@@ -994,8 +994,8 @@ pub struct TruthReport {
 
 /// Runs `cases` cases of each of `families` on every backend, on the current rayon pool.
 /// With `keep`, every case's scene (`<family>_<index>.json`) and meshes are written into
-/// that directory, to be run again with `spots-cli verify`; otherwise they live in a
-/// temporary directory.
+/// that directory, with `truth.json` (each case's description and truth), to be run again
+/// with `spots-cli verify`; otherwise they live in a temporary directory.
 ///
 /// # Errors
 /// A generator bug, a file that cannot be written, or a pipeline failure on a case.
@@ -1031,6 +1031,19 @@ pub fn run(
             }
             all.push(c);
         }
+    }
+    if let Some(dir) = keep {
+        let index: Vec<Value> = all
+            .iter()
+            .map(|c| {
+                json!({"scene": format!("{}_{}.json", c.family.name(), c.index),
+                       "family": c.family, "index": c.index,
+                       "description": c.description, "stays": c.stays})
+            })
+            .collect();
+        let path = dir.join("truth.json");
+        let text = serde_json::to_string_pretty(&index).unwrap_or_default();
+        std::fs::write(&path, text).map_err(|source| BenchError::Io { path, source })?;
     }
     let records: Vec<CaseRecord> = all
         .par_iter()
