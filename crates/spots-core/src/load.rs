@@ -153,6 +153,12 @@ fn validate_object(obj: &Object, f: &str, base_dir: &Path) -> Result<(), SceneEr
 fn validate_mjcf(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
     if let Some(m) = &scene.mjcf {
         existing_file(base_dir, &m.file, "mjcf.file", &["xml"])?;
+        if m.keyframe.as_ref().is_some_and(|k| k.trim().is_empty()) {
+            return Err(SceneError::new(
+                "mjcf.keyframe",
+                "must not be empty (omit it for the initial configuration)",
+            ));
+        }
         if !scene.objects.is_empty() {
             return Err(SceneError::new(
                 "objects",

@@ -38,18 +38,20 @@ pub trait PhysicsBackend: Send + Sync {
 
     /// Reads an MJCF environment file into bodies of convex parts, for candidate generation
     /// and placement (the simulation itself then uses the file). `target_body` names the
-    /// file's body to place, if the target is one. The default says that this backend
-    /// cannot read MJCF.
+    /// file's body to place, if the target is one; `keyframe` the file's `<key>` whose
+    /// configuration the world is read at (`mjcf.keyframe`; `None`: the initial one). The
+    /// default says that this backend cannot read MJCF.
     ///
     /// # Errors
     /// A [`SceneError`] (bad input, exit code 2): an unreadable file, unsupported elements,
-    /// or a backend that cannot read MJCF.
+    /// an unknown keyframe, or a backend that cannot read MJCF.
     fn import_mjcf(
         &self,
         file: &Path,
         target_body: Option<&str>,
+        keyframe: Option<&str>,
     ) -> Result<MjcfImport, SceneError> {
-        let _ = target_body;
+        let _ = (target_body, keyframe);
         Err(SceneError::new(
             "mjcf",
             format!(
@@ -65,7 +67,8 @@ pub trait PhysicsBackend: Send + Sync {
 /// The bodies a backend read out of an MJCF environment (see [`PhysicsBackend::import_mjcf`]).
 #[derive(Clone, Debug)]
 pub struct MjcfImport {
-    /// Bodies welded to the world, with their world poses.
+    /// Bodies welded to the world and articulated bodies (held at the world's configuration),
+    /// with their world poses.
     pub fixed: Vec<Body>,
     /// Bodies with a free joint (other than the target), at their initial poses.
     pub loose: Vec<Body>,

@@ -78,6 +78,9 @@ pub struct MjcfSource {
     pub file: PathBuf,
     /// The file's body that is the target, when the target is one (`mjcf_body`).
     pub target_body: Option<String>,
+    /// The file's keyframe the world starts in (`mjcf.keyframe`; `None`: the initial
+    /// configuration).
+    pub keyframe: Option<String>,
 }
 
 impl std::fmt::Debug for PreparedScene {
@@ -138,7 +141,7 @@ impl PreparedScene {
                 None => e,
             };
             let import = backend
-                .import_mjcf(&file, target_body.as_deref())
+                .import_mjcf(&file, target_body.as_deref(), m.keyframe.as_deref())
                 .map_err(in_scene)?;
             fixed = import.fixed;
             loose_names = import
@@ -154,7 +157,11 @@ impl PreparedScene {
                     "the backend did not return the target body",
                 ));
             }
-            mjcf = Some(MjcfSource { file, target_body });
+            mjcf = Some(MjcfSource {
+                file,
+                target_body,
+                keyframe: m.keyframe.clone(),
+            });
         }
         for (i, o) in scene.objects.iter().enumerate() {
             let f = format!("objects[{i}]");

@@ -49,13 +49,20 @@ fn default_version() -> u32 {
 /// Its includes, mesh paths and defaults resolve relative to the file, as in MuJoCo. Bodies
 /// welded to the world are the fixed environment (`candidates.on` names them; geoms of the
 /// world body itself belong to `"world"`), bodies with one free joint are loose objects, and
-/// geoms with `contype` and `conaffinity` both 0 are visual only. Only the MuJoCo backend
-/// reads it; see `docs/mujoco.md`.
+/// geoms with `contype` and `conaffinity` both 0 are visual only. Articulated bodies (hinge,
+/// slide or ball joints: robot arms, drawers, doors) and their subtrees are fixed obstacles
+/// too, each body under its own name, held at the file's initial configuration or at
+/// `keyframe`. Only the MuJoCo backend reads it; see `docs/mujoco.md`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MjcfEnvironment {
     /// Path to the `.xml` file, relative to the scene file.
     pub file: PathBuf,
+    /// Name of a `<key>` of the file: the configuration the world starts in. Articulated
+    /// bodies are held at its joint positions, loose bodies start at its poses (at rest).
+    /// Omitted: the file's initial configuration (`qpos0`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub keyframe: Option<String>,
 }
 
 /// A rigid pose in the world frame (or in a parent frame, for compound parts).

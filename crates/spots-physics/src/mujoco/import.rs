@@ -10,7 +10,7 @@
 //! serve placement only; MuJoCo simulates the file itself.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
@@ -26,19 +26,18 @@ const INFINITE_PLANE_HALF: f64 = 10.0;
 /// Thickness (m) of the box standing in for a plane.
 const PLANE_THICKNESS: f64 = 0.1;
 
-pub(super) fn import(file: &Path, target_body: Option<&str>) -> Result<MjcfImport, SceneError> {
+pub(super) fn import(
+    file: &Path,
+    target_body: Option<&str>,
+    keyframe: Option<&str>,
+) -> Result<MjcfImport, SceneError> {
     let ferr = |m: String| SceneError::new("mjcf.file", format!("{}: {m}", file.display()));
-    let model = MjModel::from_xml(file).map_err(|e| ferr(e.to_string()))?;
-    let mut data = MjData::try_new(&model).map_err(|e| ferr(e.to_string()))?;
-    data.forward();
-    let nbody = model.body_parentid().len();
-    let name_of = |b: usize| -> String {
-        match model.id_to_name(MjtObjBase::mjOBJ_BODY, b) {
-            Some(n) if !n.is_empty() => n.to_owned(),
-            _ if b == 0 => "world".to_owned(),
-            _ => format!("body{b}"),
-        }
-    };
+    let mut spec = load_spec(file).map_err(ferr)?;
+    let model = compile_spec(&mut spec, file).map_err(ferr)?;
+    drop(spec);
+    let config = configure(&model, keyframe)
+        .map_err(|m| SceneError::new("mjcf.keyframe", format!("{}: {m}", file.display())))?;
+    let name_of = |b: usize| body_name(&model, b);
     let target_id = match target_body {
         None => None,
         Some(n) => Some(model.name_to_id(MjtObjBase::mjOBJ_BODY, n).ok_or_else(|| {
@@ -48,40 +47,14 @@ pub(super) fn import(file: &Path, target_body: Option<&str>) -> Result<MjcfImpor
             )
         })?),
     };
-    let world_pose = |b: usize| -> Pose {
-        let p = data.xpos()[b];
-        let q = data.xquat()[b];
-        Pose::new(
-            DVec3::from_array(p),
-            DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize(),
-        )
+    let world_pose = |b: usize| config.pose(b);
+    let roles = roles(&model).map_err(ferr)?;
+    // Collision geoms by owner: static and articulated bodies are owned by themselves (each is
+    // a named support), bodies welded to a free body by that free body.
+    let owner_of = |b: usize| match roles[b] {
+        Role::Static | Role::Articulated => b,
+        Role::Loose(root) => root,
     };
-    let weld: Vec<usize> = model
-        .body_weldid()
-        .iter()
-        .map(|w| usize::try_from(*w).unwrap_or(0))
-        .collect();
-    // Every body with joints must be a free body right under the world, with one free joint.
-    for b in 1..nbody {
-        let nj = model.body_jntnum()[b];
-        if nj == 0 {
-            continue;
-        }
-        let free = model.body_parentid()[b] == 0
-            && nj == 1
-            && usize::try_from(model.body_jntadr()[b])
-                .ok()
-                .is_some_and(|j| model.jnt_type()[j] == MjtJoint::mjJNT_FREE);
-        if !free {
-            return Err(ferr(format!(
-                "body {:?} has joints other than one free joint under the world body; \
-                 articulated bodies are not supported yet",
-                name_of(b)
-            )));
-        }
-    }
-    // Collision geoms by owner: static bodies are owned by themselves (each is a named
-    // support), bodies welded to a free body by that free body.
     let mut parts: BTreeMap<usize, Vec<ConvexPart>> = BTreeMap::new();
     let mut friction: BTreeMap<usize, f64> = BTreeMap::new();
     let ngeom = model.geom_type().len();
@@ -90,7 +63,7 @@ pub(super) fn import(file: &Path, target_body: Option<&str>) -> Result<MjcfImpor
             continue; // visual only
         }
         let b = usize::try_from(model.geom_bodyid()[g]).unwrap_or(0);
-        let owner = if weld[b] == 0 { b } else { weld[b] };
+        let owner = owner_of(b);
         let geom_in_body = Pose::new(
             DVec3::from_array(model.geom_pos()[g]),
             wxyz(model.geom_quat()[g]),
@@ -114,7 +87,7 @@ pub(super) fn import(file: &Path, target_body: Option<&str>) -> Result<MjcfImpor
         target: None,
     };
     for (owner, parts) in parts {
-        let fixed = weld[owner] == 0;
+        let fixed = !matches!(roles[owner], Role::Loose(_));
         let mut body = Body {
             name: name_of(owner),
             label: String::new(),
@@ -147,6 +120,198 @@ pub(super) fn import(file: &Path, target_body: Option<&str>) -> Result<MjcfImpor
         ));
     }
     Ok(out)
+}
+
+/// How a body of an MJCF world takes part in SPOTS.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Role {
+    /// The world body, a body welded to it, or a mocap body: a fixed obstacle.
+    Static,
+    /// A body with hinge, slide or ball joints, or a body in the subtree of one: a fixed
+    /// obstacle, held at the world's configuration (its joints are removed for simulation).
+    Articulated,
+    /// Part of the loose body whose free body (a child of the world with one free joint) is
+    /// this id; the free body itself included.
+    Loose(usize),
+}
+
+/// The role of every body (indexed by body id).
+///
+/// # Errors
+/// A free joint anywhere but as the only joint of a child of the world body, or an
+/// articulated body inside a loose body.
+pub(super) fn roles(model: &MjModel) -> Result<Vec<Role>, String> {
+    let nbody = model.body_parentid().len();
+    let mut roles = vec![Role::Static; nbody];
+    for b in 1..nbody {
+        let parent = usize::try_from(model.body_parentid()[b]).unwrap_or(0);
+        let adr = usize::try_from(model.body_jntadr()[b]).unwrap_or(0);
+        let nj = usize::try_from(model.body_jntnum()[b]).unwrap_or(0);
+        let types = &model.jnt_type()[adr..adr + nj];
+        let has_free = types.contains(&MjtJoint::mjJNT_FREE);
+        roles[b] = if has_free {
+            if parent != 0 || nj != 1 {
+                return Err(format!(
+                    "body {:?} has a free joint but is not a child of the world body with that \
+                     one joint (a free body nested in another body, or a free joint beside \
+                     other joints, is not supported)",
+                    body_name(model, b)
+                ));
+            }
+            Role::Loose(b)
+        } else if nj > 0 {
+            if let Role::Loose(root) = roles[parent] {
+                return Err(format!(
+                    "body {:?} has hinge, slide or ball joints inside the loose body {:?}; \
+                     articulated loose bodies are not supported",
+                    body_name(model, b),
+                    body_name(model, root)
+                ));
+            }
+            Role::Articulated
+        } else if model.body_mocapid()[b] >= 0 {
+            Role::Static
+        } else {
+            roles[parent]
+        };
+    }
+    Ok(roles)
+}
+
+/// World poses of every body at the world's configuration (the initial one, or a keyframe's).
+pub(super) struct Configuration {
+    xpos: Vec<[f64; 3]>,
+    xquat: Vec<[f64; 4]>,
+}
+
+impl Configuration {
+    /// World pose of body `b`.
+    pub(super) fn pose(&self, b: usize) -> Pose {
+        Pose::new(DVec3::from_array(self.xpos[b]), wxyz(self.xquat[b]))
+    }
+}
+
+/// Forward kinematics of `model` at `qpos0`, or at the keyframe named `keyframe`.
+///
+/// # Errors
+/// No keyframe of that name (the message lists the file's keyframes).
+pub(super) fn configure(model: &MjModel, keyframe: Option<&str>) -> Result<Configuration, String> {
+    let mut data = MjData::try_new(model).map_err(|e| e.to_string())?;
+    if let Some(k) = keyframe {
+        let Some(id) = model.name_to_id(MjtObjBase::mjOBJ_KEY, k) else {
+            let nkey = model.key_time().len();
+            let names: Vec<String> = (0..nkey)
+                .filter_map(|i| model.id_to_name(MjtObjBase::mjOBJ_KEY, i))
+                .map(|n| format!("{n:?}"))
+                .collect();
+            return Err(if names.is_empty() {
+                format!("no keyframe named {k:?} (the file has no named keyframes)")
+            } else {
+                format!(
+                    "no keyframe named {k:?} (the file has {})",
+                    names.join(", ")
+                )
+            });
+        };
+        data.reset_keyframe(id).map_err(|e| e.to_string())?;
+    }
+    data.forward();
+    Ok(Configuration {
+        xpos: data.xpos().to_vec(),
+        xquat: data.xquat().to_vec(),
+    })
+}
+
+/// A body's name, `"world"` for body 0, `"body{id}"` for an unnamed one.
+pub(super) fn body_name(model: &MjModel, b: usize) -> String {
+    match model.id_to_name(MjtObjBase::mjOBJ_BODY, b) {
+        Some(n) if !n.is_empty() => n.to_owned(),
+        _ if b == 0 => "world".to_owned(),
+        _ => format!("body{b}"),
+    }
+}
+
+/// Parses an MJCF file into a specification.
+pub(super) fn load_spec(file: &Path) -> Result<MjSpec, String> {
+    MjSpec::from_xml(file).map_err(|e| e.to_string())
+}
+
+/// Compiles a specification parsed from `file`. When MuJoCo cannot open a file the model
+/// needs, the message also lists, with full paths, every mesh, texture and height-field file
+/// of the specification that is missing (MuJoCo's own message names only the first, and for
+/// an asset declared in an included file with the include's directory in front).
+pub(super) fn compile_spec(spec: &mut MjSpec, file: &Path) -> Result<MjModel, String> {
+    let wanted = asset_files(spec, file);
+    spec.compile().map_err(|e| {
+        let m = e.to_string();
+        let missing: Vec<String> = wanted
+            .iter()
+            .filter(|w| !w.places.iter().any(|p| p.is_file()))
+            .map(|w| {
+                let places: Vec<String> =
+                    w.places.iter().map(|p| p.display().to_string()).collect();
+                format!("{} ({})", places.join(" or "), w.what)
+            })
+            .collect();
+        if missing.is_empty() {
+            m
+        } else {
+            format!(
+                "{m}; files this model needs are missing: {}",
+                missing.join(", ")
+            )
+        }
+    })
+}
+
+/// An asset file of a specification, and where MuJoCo looks for it.
+struct AssetFile {
+    /// E.g. `mesh "base_0"`.
+    what: String,
+    /// Where it may be, first the usual place.
+    places: Vec<PathBuf>,
+}
+
+/// Mesh, texture and height-field files of `spec` (parsed from `file`), resolved as MuJoCo
+/// resolves them: relative to the directory of `file`, then `meshdir` (meshes, height fields)
+/// or `texturedir` (textures). When MuJoCo's parser found a file of an included MJCF nowhere,
+/// it wrote it as an absolute path under the include's directory: then both that path and
+/// the file's name under `meshdir`/`texturedir` are given.
+fn asset_files(spec: &MjSpec, file: &Path) -> Vec<AssetFile> {
+    let base = file.parent().unwrap_or(Path::new(""));
+    let meshdir = base.join(spec.compiler().meshdir());
+    let texturedir = base.join(spec.compiler().texturedir());
+    let mut wanted = Vec::new();
+    let mut want = |what: &str, name: &str, dir: &Path, f: &str| {
+        if f.is_empty() {
+            return;
+        }
+        let p = Path::new(f);
+        let places = if p.is_absolute() {
+            let mut v = Vec::new();
+            if let Some(n) = p.file_name() {
+                v.push(dir.join(n));
+            }
+            v.push(p.to_path_buf());
+            v
+        } else {
+            vec![dir.join(p)]
+        };
+        wanted.push(AssetFile {
+            what: format!("{what} {name:?}"),
+            places,
+        });
+    };
+    for m in spec.mesh_iter() {
+        want("mesh", m.name(), &meshdir, m.file());
+    }
+    for h in spec.hfield_iter() {
+        want("height field", h.name(), &meshdir, h.file());
+    }
+    for t in spec.texture_iter() {
+        want("texture", t.name(), &texturedir, t.file());
+    }
+    wanted
 }
 
 fn wxyz(q: [f64; 4]) -> DQuat {

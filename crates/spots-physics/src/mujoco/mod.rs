@@ -5,7 +5,9 @@
 //!   with free joints and explicit inertials from `spots-core`, friction per geom (MuJoCo
 //!   combines with the max, as the rapier backend does), gravity -9.81 m/s² along z. An MJCF
 //!   world (`scene.mjcf`) is the user's file, compiled as MuJoCo would, with the target
-//!   attached to it unless it is one of the file's bodies.
+//!   attached to it unless it is one of the file's bodies. Its articulated bodies (robot
+//!   arms, drawers, doors) are welded at the world's configuration, the initial one or the
+//!   keyframe `mjcf.keyframe` ([`hold`]).
 //! * **Threads.** One compiled [`MjModel`], shared read-only by every rayon worker; one
 //!   `MjData` per worker ([`PhysicsWorld::new_sim`]), reset per rollout.
 //! * **Options.** `params.timestep` and `params.mujoco` (integrator, cone, solver, iterations,
@@ -16,6 +18,7 @@
 //!
 //! Placement, perturbations, criteria and early exit are `spots-core`'s, as for rapier.
 
+mod hold;
 mod import;
 pub mod mjcf;
 mod sim;
@@ -55,8 +58,9 @@ impl PhysicsBackend for MujocoBackend {
         &self,
         file: &Path,
         target_body: Option<&str>,
+        keyframe: Option<&str>,
     ) -> Result<MjcfImport, SceneError> {
-        import::import(file, target_body)
+        import::import(file, target_body, keyframe)
     }
 }
 
@@ -95,8 +99,10 @@ pub fn compile(scene: &PreparedScene) -> Result<CompiledScene, BackendError> {
             (model, mjcf::TARGET_BODY.to_owned(), Some(text))
         }
         Some(src) => {
-            let mut spec = MjSpec::from_xml(&src.file)
-                .map_err(|e| err(format!("{}: {e}", src.file.display())))?;
+            let ferr = |e: String| err(format!("{}: {e}", src.file.display()));
+            let mut spec = import::load_spec(&src.file).map_err(ferr)?;
+            hold::hold_configuration(&mut spec, &src.file, src.keyframe.as_deref())
+                .map_err(ferr)?;
             let target_name = match &src.target_body {
                 Some(b) => b.clone(),
                 None => {
@@ -113,9 +119,7 @@ pub fn compile(scene: &PreparedScene) -> Result<CompiledScene, BackendError> {
                     "spots_target".to_owned()
                 }
             };
-            let model = spec
-                .compile()
-                .map_err(|e| err(format!("{}: {e}", src.file.display())))?;
+            let model = import::compile_spec(&mut spec, &src.file).map_err(ferr)?;
             (model, target_name, None)
         }
     };
