@@ -512,7 +512,9 @@ fn friction_slope(d: &mut Draw) -> Gen {
         }
     };
     let stays = theta.to_radians().tan() < mu;
-    let rot = DQuat::from_rotation_y(theta.to_radians());
+    // The ramp faces any direction: friction must not depend on it.
+    let yaw = d.uniform(0.0, std::f64::consts::TAU);
+    let rot = DQuat::from_rotation_z(yaw) * DQuat::from_rotation_y(theta.to_radians());
     let thick = 0.04;
     // The ramp's top face passes through the origin.
     let mut ramp = fixed_box(
@@ -532,7 +534,8 @@ fn friction_slope(d: &mut Draw) -> Gen {
     t["friction"] = json!(r6(mu));
     Gen::new(
         format!(
-            "box {a:.3}x{b:.3}x{h:.3} m on a {theta:.1} deg ramp, mu {mu:.3} (atan mu = {:.1} deg)",
+            "box {a:.3}x{b:.3}x{h:.3} m on a {theta:.1} deg ramp facing {:.0} deg, mu {mu:.3} (atan mu = {:.1} deg)",
+            yaw.to_degrees(),
             mu.atan().to_degrees()
         ),
         stays,

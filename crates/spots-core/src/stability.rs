@@ -244,7 +244,15 @@ mod tests {
         };
         let mut m = Monitor::with_symmetry(&start, &c, &axial);
         assert_eq!(m.update(&spin(90.0)), None);
-        assert!((m.max_tilt_deg - 5.0).abs() < 1e-6, "{}", m.max_tilt_deg);
+        // Only the axis's own turn counts: the angle between its start and end directions.
+        let a0 = start.rotation * DVec3::Z;
+        let a1 = DQuat::from_rotation_x(5f64.to_radians()) * a0;
+        let want = a0.angle_between(a1).to_degrees();
+        assert!(
+            (m.max_tilt_deg - want).abs() < 1e-6,
+            "{} vs {want}",
+            m.max_tilt_deg
+        );
         // A sphere: nothing counts, under either criterion.
         let mut m = Monitor::with_symmetry(&start, &c, &Symmetry::Spherical);
         assert_eq!(m.update(&spin(170.0)), None);
