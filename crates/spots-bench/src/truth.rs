@@ -892,9 +892,10 @@ fn concave_mesh(d: &mut Draw, m: &Meshes<'_>, tag: &str) -> Result<Gen, BenchErr
             DVec3::new(d.uniform(-0.05, 0.05), d.uniform(-0.05, 0.05), top),
         ))
     } else {
-        // Upside down over a peg that fits inside with 6 mm to spare all round and 1.5 cm
-        // below the mug's inner floor: it rests on its rim.
-        let pr = d.uniform(0.008, r - 0.004 - 0.006);
+        // Upside down over a peg that fits inside with 1.2 cm to spare all round (the
+        // decomposition's parts round off the bore by a few mm) and 1.5 cm below the mug's
+        // inner floor: it rests on its rim.
+        let pr = d.uniform(0.008, r - 0.004 - 0.012);
         let ph = d.uniform(0.02, h - 0.006 - 0.015);
         objects.push(fixed(
             "peg",

@@ -21,10 +21,9 @@
 //! * **Face helpers on hulls.** parry reports only the first four vertices of a hull face as
 //!   its contact feature, so the 32-gon base of a faceted can became a sliver at one side of
 //!   the rim and the can rocked for ever. Every hull face with more than four vertices gets
-//!   helper parts whose faces have at most four: for a moving body one quad spread over the
-//!   face (a pyramid from it to the hull's centroid, inside the hull); for the fixed
-//!   environment strips of quads that cover the face, slabs at most 5 mm thick just inside
-//!   it. Helpers never change the surface or the mass (colliders have density 0; mass
+//!   helper parts whose faces have at most four, slabs at most 5 mm thick just inside it:
+//!   for a moving body one quad spread over the face; for the fixed environment strips of
+//!   quads that cover it. Helpers never change the surface or the mass (colliders have density 0; mass
 //!   properties come from `spots-core`).
 
 use rapier3d::parry::shape::ConvexPolyhedron;
@@ -185,7 +184,7 @@ fn with_face_helpers(shape: &SharedShape, fixed: bool) -> SharedShape {
 
 /// Helper hulls, inside `h`, whose faces on `h`'s big faces have at most four vertices.
 fn face_helpers(h: &ConvexPolyhedron, fixed: bool) -> Vec<SharedShape> {
-    /// Thickness (m) of a fixed face's helper slabs, at most.
+    /// Thickness (m) of a face's helper slabs, at most.
     const SLAB: f32 = 0.005;
     let pts = h.points();
     let centroid = pts.iter().copied().sum::<Vector>() / pts.len() as f32;
@@ -200,11 +199,21 @@ fn face_helpers(h: &ConvexPolyhedron, fixed: bool) -> Vec<SharedShape> {
             .iter()
             .map(|&v| pts[v as usize])
             .collect();
+        let fc = poly.iter().copied().sum::<Vector>() / k as f32;
+        let depth = SLAB.min(0.25 * (fc - centroid).dot(face.normal).abs());
+        // A slab just inside the face under the quad `q`.
+        let mut slab = |mut q: Vec<Vector>| {
+            let inner: Vec<Vector> = q
+                .iter()
+                .map(|p| *p + (fc - *p) * 0.05 - face.normal * depth)
+                .collect();
+            q.extend(inner);
+            if let Some(s) = SharedShape::convex_hull(&q) {
+                out.push(s);
+            }
+        };
         if fixed {
-            // Strips of quads across the face (vertex pairs from both ends inwards), each a
-            // slab just inside the face.
-            let fc = poly.iter().copied().sum::<Vector>() / k as f32;
-            let depth = SLAB.min(0.25 * (fc - centroid).dot(face.normal).abs());
+            // Strips of quads across the face (vertex pairs from both ends inwards).
             let (mut a, mut b) = (0, k - 1);
             while b > a + 1 {
                 let mut q = vec![poly[a], poly[a + 1]];
@@ -212,25 +221,13 @@ fn face_helpers(h: &ConvexPolyhedron, fixed: bool) -> Vec<SharedShape> {
                     q.push(poly[b - 1]);
                 }
                 q.push(poly[b]);
-                let inner: Vec<Vector> = q
-                    .iter()
-                    .map(|p| *p + (fc - *p) * 0.05 - face.normal * depth)
-                    .collect();
-                q.extend(inner);
-                if let Some(s) = SharedShape::convex_hull(&q) {
-                    out.push(s);
-                }
+                slab(q);
                 a += 1;
                 b -= 1;
             }
         } else {
-            // One quad spread over the face (vertices 0, k/4, k/2, 3k/4), as a pyramid to
-            // the hull's centroid.
-            let mut q: Vec<Vector> = (0..4).map(|j| poly[j * k / 4]).collect();
-            q.push(centroid);
-            if let Some(s) = SharedShape::convex_hull(&q) {
-                out.push(s);
-            }
+            // One quad spread over the face: vertices 0, k/4, k/2 and 3k/4.
+            slab((0..4).map(|j| poly[j * k / 4]).collect());
         }
     }
     out
