@@ -881,7 +881,7 @@ fn concave_mesh(d: &mut Draw, m: &Meshes<'_>, tag: &str) -> Result<Gen, BenchErr
         [0.5, 0.4, 0.02],
     )];
     let geometry = json!({"type": "mesh", "file": file,
-                          "collision": {"method": "decompose", "resolution": 48}});
+                          "collision": {"method": "decompose", "resolution": 64}});
     let yaw = DQuat::from_rotation_z(d.uniform(0.0, std::f64::consts::TAU));
     if d.coin() {
         Ok(Gen::new(
@@ -892,10 +892,10 @@ fn concave_mesh(d: &mut Draw, m: &Meshes<'_>, tag: &str) -> Result<Gen, BenchErr
             DVec3::new(d.uniform(-0.05, 0.05), d.uniform(-0.05, 0.05), top),
         ))
     } else {
-        // Upside down over a peg that fits inside with 1.2 cm to spare all round (the
+        // Upside down over a peg that fits inside with 1.5 cm to spare all round (the
         // decomposition's parts round off the bore by a few mm) and 1.5 cm below the mug's
         // inner floor: it rests on its rim.
-        let pr = d.uniform(0.008, r - 0.004 - 0.012);
+        let pr = d.uniform(0.008, r - 0.004 - 0.015);
         let ph = d.uniform(0.02, h - 0.006 - 0.015);
         objects.push(fixed(
             "peg",

@@ -20,13 +20,20 @@
 //!   of mass centimetres past the end of its rails.
 //! * **Face helpers on hulls.** parry reports only the first four vertices of a hull face as
 //!   its contact feature, so the 32-gon base of a faceted can became a sliver at one side of
-//!   the rim and the can rocked for ever. Every hull face with more than four vertices gets
-//!   helper parts whose faces have at most four, slabs at most 5 mm thick just inside it:
-//!   for a moving body one quad spread over the face; for the fixed environment strips of
-//!   quads that cover it. Helpers never change the surface or the mass (colliders have density 0; mass
+//!   the rim and the can rocked for ever. A moving body's hulls report such a face by four
+//!   vertices spread around it, one of them nearest the contact ([`SpreadHull`], no extra
+//!   cost); the fixed environment's hulls get helper slabs, at most 5 mm thick just inside
+//!   each such face, that cover it with strips of quads (a box near the rim of a round table
+//!   top needs more than one quad). Helpers never change the surface or the mass (colliders have density 0; mass
 //!   properties come from `spots-core`).
 
-use rapier3d::parry::shape::ConvexPolyhedron;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingSphere};
+use rapier3d::parry::math::Real;
+use rapier3d::parry::query::{PointProjection, PointQuery, Ray, RayCast, RayIntersection};
+use rapier3d::parry::shape::{
+    ConvexPolyhedron, FeatureId, PackedFeatureId, PolygonalFeature, PolygonalFeatureMap, Shape,
+    ShapeType, SupportMap, TypedShape,
+};
 use rapier3d::prelude::*;
 
 use spots_core::BackendError;
@@ -157,9 +164,9 @@ fn insert_dynamic(
     h
 }
 
-/// `shape` (a compound) with helper parts for every hull face of more than four vertices
-/// (see the module docs); `fixed` picks full coverage (the environment) over one quad per
-/// face (moving bodies).
+/// `shape` (a compound) with the contact features of hull faces of more than four vertices
+/// mended (see the module docs): on the fixed environment (`fixed`) helper slabs covering
+/// each such face; on a moving body its hulls become [`SpreadHull`]s.
 fn with_face_helpers(shape: &SharedShape, fixed: bool) -> SharedShape {
     let Some(c) = shape.as_compound() else {
         return shape.clone();
@@ -167,12 +174,19 @@ fn with_face_helpers(shape: &SharedShape, fixed: bool) -> SharedShape {
     let mut parts: Vec<(rapier3d::parry::math::Pose, SharedShape)> = Vec::new();
     let mut changed = false;
     for (pose, s) in c.shapes() {
-        parts.push((*pose, s.clone()));
-        if let Some(h) = s.as_convex_polyhedron() {
-            for extra in face_helpers(h, fixed) {
-                parts.push((*pose, extra));
+        match s.as_convex_polyhedron() {
+            Some(h) if !fixed && has_wide_face(h) => {
+                parts.push((*pose, SharedShape::new(SpreadHull(h.clone()))));
                 changed = true;
             }
+            Some(h) if fixed => {
+                parts.push((*pose, s.clone()));
+                for extra in face_helpers(h) {
+                    parts.push((*pose, extra));
+                    changed = true;
+                }
+            }
+            _ => parts.push((*pose, s.clone())),
         }
     }
     if changed {
@@ -182,8 +196,15 @@ fn with_face_helpers(shape: &SharedShape, fixed: bool) -> SharedShape {
     }
 }
 
-/// Helper hulls, inside `h`, whose faces on `h`'s big faces have at most four vertices.
-fn face_helpers(h: &ConvexPolyhedron, fixed: bool) -> Vec<SharedShape> {
+/// Whether a hull has a face of more than four vertices.
+fn has_wide_face(h: &ConvexPolyhedron) -> bool {
+    h.faces().iter().any(|f| f.num_vertices_or_edges > 4)
+}
+
+/// Helper hulls inside `h` that cover each of its faces of more than four vertices with
+/// strips of quads (vertex pairs from both ends inwards), each a slab at most 5 mm thick
+/// just inside the face.
+fn face_helpers(h: &ConvexPolyhedron) -> Vec<SharedShape> {
     /// Thickness (m) of a face's helper slabs, at most.
     const SLAB: f32 = 0.005;
     let pts = h.points();
@@ -201,8 +222,13 @@ fn face_helpers(h: &ConvexPolyhedron, fixed: bool) -> Vec<SharedShape> {
             .collect();
         let fc = poly.iter().copied().sum::<Vector>() / k as f32;
         let depth = SLAB.min(0.25 * (fc - centroid).dot(face.normal).abs());
-        // A slab just inside the face under the quad `q`.
-        let mut slab = |mut q: Vec<Vector>| {
+        let (mut a, mut b) = (0, k - 1);
+        while b > a + 1 {
+            let mut q = vec![poly[a], poly[a + 1]];
+            if b - 1 > a + 1 {
+                q.push(poly[b - 1]);
+            }
+            q.push(poly[b]);
             let inner: Vec<Vector> = q
                 .iter()
                 .map(|p| *p + (fc - *p) * 0.05 - face.normal * depth)
@@ -211,26 +237,139 @@ fn face_helpers(h: &ConvexPolyhedron, fixed: bool) -> Vec<SharedShape> {
             if let Some(s) = SharedShape::convex_hull(&q) {
                 out.push(s);
             }
-        };
-        if fixed {
-            // Strips of quads across the face (vertex pairs from both ends inwards).
-            let (mut a, mut b) = (0, k - 1);
-            while b > a + 1 {
-                let mut q = vec![poly[a], poly[a + 1]];
-                if b - 1 > a + 1 {
-                    q.push(poly[b - 1]);
-                }
-                q.push(poly[b]);
-                slab(q);
-                a += 1;
-                b -= 1;
-            }
-        } else {
-            // One quad spread over the face: vertices 0, k/4, k/2 and 3k/4.
-            slab((0..4).map(|j| poly[j * k / 4]).collect());
+            a += 1;
+            b -= 1;
         }
     }
     out
+}
+
+/// A moving body's convex hull whose faces of more than four vertices are reported, as
+/// contact features, by four vertices spread around the face (every quarter of its
+/// vertices, starting from the one nearest the contact point) instead of parry's first
+/// four consecutive ones (a sliver at one side of the face). Everything else is the hull's.
+/// parry's contact generator asks every shape for its feature through
+/// `PolygonalFeatureMap`, so this costs nothing over the plain hull.
+#[derive(Clone, Debug)]
+struct SpreadHull(ConvexPolyhedron);
+
+impl SpreadHull {
+    fn feature(&self, dir: Vector, hint: Option<Vector>, out: &mut PolygonalFeature) {
+        let h = &self.0;
+        let faces = h.faces();
+        let (fid, face) = faces
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.normal.dot(dir).total_cmp(&b.1.normal.dot(dir)))
+            .expect("a hull has faces");
+        let k = face.num_vertices_or_edges as usize;
+        if k <= 4 {
+            h.local_support_feature(dir, out);
+            return;
+        }
+        let i1 = face.first_vertex_or_edge as usize;
+        let vids = &h.vertices_adj_to_face()[i1..i1 + k];
+        let eids = &h.edges_adj_to_face()[i1..i1 + k];
+        let pts = h.points();
+        let start = hint.map_or(0, |p| {
+            (0..k)
+                .min_by(|&a, &b| {
+                    (pts[vids[a] as usize] - p)
+                        .length_squared()
+                        .total_cmp(&(pts[vids[b] as usize] - p).length_squared())
+                })
+                .unwrap_or(0)
+        });
+        for j in 0..4 {
+            let i = (start + j * k / 4) % k;
+            out.vertices[j] = pts[vids[i] as usize];
+            out.vids[j] = PackedFeatureId::vertex(vids[i]);
+            out.eids[j] = PackedFeatureId::edge(eids[i]);
+        }
+        out.fid = PackedFeatureId::face(fid as u32);
+        out.num_vertices = 4;
+    }
+}
+
+impl SupportMap for SpreadHull {
+    fn local_support_point(&self, dir: Vector) -> Vector {
+        self.0.local_support_point(dir)
+    }
+}
+
+impl PolygonalFeatureMap for SpreadHull {
+    fn local_support_feature(&self, dir: Vector, out: &mut PolygonalFeature) {
+        self.feature(dir, None, out);
+    }
+
+    fn local_support_feature_toward(&self, dir: Vector, hint: Vector, out: &mut PolygonalFeature) {
+        self.feature(dir, Some(hint), out);
+    }
+
+    fn is_convex_polyhedron(&self) -> bool {
+        true
+    }
+}
+
+impl RayCast for SpreadHull {
+    fn cast_local_ray_and_get_normal(
+        &self,
+        ray: &Ray,
+        max_time_of_impact: Real,
+        solid: bool,
+    ) -> Option<RayIntersection> {
+        self.0
+            .cast_local_ray_and_get_normal(ray, max_time_of_impact, solid)
+    }
+}
+
+impl PointQuery for SpreadHull {
+    fn project_local_point(&self, point: Vector, solid: bool) -> PointProjection {
+        self.0.project_local_point(point, solid)
+    }
+
+    fn project_local_point_and_get_feature(&self, point: Vector) -> (PointProjection, FeatureId) {
+        self.0.project_local_point_and_get_feature(point)
+    }
+}
+
+impl Shape for SpreadHull {
+    fn compute_local_aabb(&self) -> Aabb {
+        self.0.compute_local_aabb()
+    }
+    fn compute_local_bounding_sphere(&self) -> BoundingSphere {
+        self.0.compute_local_bounding_sphere()
+    }
+    fn clone_dyn(&self) -> Box<dyn Shape> {
+        Box::new(self.clone())
+    }
+    fn scale_dyn(&self, scale: Vector, _num_subdivisions: u32) -> Option<Box<dyn Shape>> {
+        Some(Box::new(SpreadHull(self.0.clone().scaled(scale)?)))
+    }
+    fn mass_properties(&self, density: Real) -> MassProperties {
+        self.0.mass_properties(density)
+    }
+    fn is_convex(&self) -> bool {
+        true
+    }
+    fn shape_type(&self) -> ShapeType {
+        ShapeType::Custom
+    }
+    fn as_typed_shape(&self) -> TypedShape<'_> {
+        TypedShape::Custom(self)
+    }
+    fn ccd_thickness(&self) -> Real {
+        self.0.ccd_thickness()
+    }
+    fn ccd_angular_thickness(&self) -> Real {
+        self.0.ccd_angular_thickness()
+    }
+    fn as_support_map(&self) -> Option<&dyn SupportMap> {
+        Some(self)
+    }
+    fn as_polygonal_feature_map(&self) -> Option<(&dyn PolygonalFeatureMap, Real)> {
+        Some((self, 0.0))
+    }
 }
 
 struct RapierWorld {
