@@ -892,10 +892,11 @@ fn concave_mesh(d: &mut Draw, m: &Meshes<'_>, tag: &str) -> Result<Gen, BenchErr
             DVec3::new(d.uniform(-0.05, 0.05), d.uniform(-0.05, 0.05), top),
         ))
     } else {
-        // Upside down over a peg that fits inside with 1.5 cm to spare all round (the
-        // decomposition's parts round off the bore by a few mm) and 1.5 cm below the mug's
-        // inner floor: it rests on its rim.
-        let pr = d.uniform(0.008, r - 0.004 - 0.015);
+        // Upside down over a peg of at most 40 % of the bore's radius (the hull of an arc of
+        // the wall, one piece of the decomposition, cuts into the bore by its sagitta, over
+        // 1 cm for a quarter of a 5 cm mug) and 1.5 cm below the mug's inner floor: it
+        // rests on its rim.
+        let pr = d.uniform(0.008, 0.4 * (r - 0.004));
         let ph = d.uniform(0.02, h - 0.006 - 0.015);
         objects.push(fixed(
             "peg",

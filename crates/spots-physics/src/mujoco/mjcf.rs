@@ -34,7 +34,7 @@ pub fn scene_mjcf(scene: &PreparedScene, opts: &MujocoParams) -> String {
             vec3(b.pose.position),
             quat(&b.pose),
         );
-        write_geoms(&mut world, &mut assets, b, &name, tc);
+        write_geoms(&mut world, &mut assets, b, &name, tc, false);
         world.push_str("    </body>\n");
     }
     for (li, b) in scene.loose.iter().enumerate() {
@@ -150,7 +150,7 @@ fn write_free_body(
     );
     let _ = writeln!(world, "      <freejoint name=\"{name}\"/>");
     write_inertial(world, &b.mass);
-    write_geoms(world, assets, b, asset_prefix, tc);
+    write_geoms(world, assets, b, asset_prefix, tc, true);
     world.push_str("    </body>\n");
 }
 
@@ -171,11 +171,20 @@ fn write_inertial(out: &mut String, m: &MassProps) {
     );
 }
 
-fn write_geoms(out: &mut String, assets: &mut String, b: &Body, prefix: &str, tc: f64) {
+/// Writes a body's geoms; a `moving` body's boxes become 8-vertex hulls (see
+/// [`geom_shape`]).
+fn write_geoms(
+    out: &mut String,
+    assets: &mut String,
+    b: &Body,
+    prefix: &str,
+    tc: f64,
+    moving: bool,
+) {
     let friction = format!("{} 0.005 0.0001", num(b.friction));
     let solref = format!("{} {}", num(tc), num(damping_ratio(b.restitution)));
     for (pi, p) in b.parts.iter().enumerate() {
-        let shape = geom_shape(p, &format!("{prefix}_{pi}"), assets);
+        let shape = geom_shape(p, &format!("{prefix}_{pi}"), assets, moving);
         let _ = writeln!(
             out,
             "      <geom {shape} pos=\"{}\" quat=\"{}\" friction=\"{friction}\" solref=\"{solref}\"/>",
@@ -189,8 +198,29 @@ fn write_geoms(out: &mut String, assets: &mut String, b: &Body, prefix: &str, tc
 pub const CYLINDER_SIDES: usize = 48;
 
 /// The `type`/`size` (or `mesh`) attributes of a part; hulls and cylinders add a mesh asset.
-fn geom_shape(p: &ConvexPart, mesh_name: &str, assets: &mut String) -> String {
+fn geom_shape(p: &ConvexPart, mesh_name: &str, assets: &mut String, moving: bool) -> String {
     match &p.shape {
+        ConvexShape::Box { half_extents } if moving => {
+            // A moving box as a hull of its 8 corners, not MuJoCo's box: MuJoCo's box-box
+            // collider gives a box resting across another box's edge contacts that jump
+            // between configurations from step to step, and such a box, tapped, jittered at
+            // 0.05 to 0.5 rad/s for as long as it was simulated (a truth-suite ledge case);
+            // as a hull (general convex collision with `multiccd`) it comes to rest. Fixed
+            // boxes stay boxes: box-hull pairs take the general path.
+            let h = *half_extents;
+            let mut v = String::new();
+            for i in 0..8 {
+                if i > 0 {
+                    v.push(' ');
+                }
+                let sx = if i & 1 == 0 { -h.x } else { h.x };
+                let sy = if i & 2 == 0 { -h.y } else { h.y };
+                let sz = if i & 4 == 0 { -h.z } else { h.z };
+                v.push_str(&vec3(DVec3::new(sx, sy, sz)));
+            }
+            let _ = writeln!(assets, "    <mesh name=\"{mesh_name}\" vertex=\"{v}\"/>");
+            format!("type=\"mesh\" mesh=\"{mesh_name}\"")
+        }
         ConvexShape::Box { half_extents } => {
             format!("type=\"box\" size=\"{}\"", vec3(*half_extents))
         }
