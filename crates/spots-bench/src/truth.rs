@@ -545,17 +545,22 @@ fn friction_slope(d: &mut Draw) -> Gen {
     )
 }
 
+/// A 1 x 0.8 m table top, 4 cm thick, its top face at `top`.
+fn table(top: f64) -> Value {
+    fixed_box(
+        "table",
+        "table",
+        DVec3::new(0.0, 0.0, top - 0.02),
+        DQuat::IDENTITY,
+        [1.0, 0.8, 0.04],
+    )
+}
+
 /// A table (and what lies on it) for a target of height `target_h` to stand on: the
 /// objects, the height of the surface and the surface in words.
 fn surface(d: &mut Draw, target_h: f64) -> (Vec<Value>, f64, String) {
     let table_top = d.uniform(0.4, 0.9);
-    let table = fixed_box(
-        "table",
-        "table",
-        DVec3::new(0.0, 0.0, table_top - 0.02),
-        DQuat::IDENTITY,
-        [1.0, 0.8, 0.04],
-    );
+    let table = table(table_top);
     match d.pick(&[0, 1, 2]) {
         0 => (vec![table], table_top, "a table".into()),
         1 => {
@@ -815,13 +820,7 @@ fn symmetric(d: &mut Draw) -> Gen {
             let h = d.uniform(0.4, 1.0) * r;
             let w = d.uniform(1.5, 3.0);
             let top = d.uniform(0.4, 0.9);
-            let table = fixed_box(
-                "table",
-                "table",
-                DVec3::new(0.0, 0.0, top - 0.02),
-                DQuat::IDENTITY,
-                [1.0, 0.8, 0.04],
-            );
+            let table = table(top);
             let mut g = Gen::new(
                 format!("can r {r:.3} m, h {h:.3} m spun by kicks of {w:.2} rad/s"),
                 true,
