@@ -18,6 +18,9 @@
 //!   friction force at the points' centroid plus a twist constraint): with a predicted,
 //!   non-touching point in the average, that model held a lying cylinder up with its centre
 //!   of mass centimetres past the end of its rails.
+//! * **Capsules of moving bodies as a cylinder and two balls** (the same solid): lying along
+//!   a rail's top edge, rapier's capsule contacts let a capsule whose centre of mass was over
+//!   the rails tip 4 to 20 degrees; the cylinder's and balls' contacts hold it.
 //! * **Face helpers on hulls.** parry reports only the first four vertices of a hull face as
 //!   its contact feature, so the 32-gon base of a faceted can became a sliver at one side of
 //!   the rim and the can rocked for ever. A moving body's hulls report such a face by four
@@ -89,7 +92,7 @@ impl PhysicsBackend for RapierBackend {
         // The environment: one fixed collider over the shared static compound.
         let (friction, restitution) = env_material(scene);
         colliders.insert_with_parent(
-            ColliderBuilder::new(with_face_helpers(&scene.static_shape, true))
+            ColliderBuilder::new(contact_shape(&scene.static_shape, true))
                 .friction(friction as f32)
                 .restitution(restitution as f32)
                 .friction_combine_rule(CoefficientCombineRule::Max)
@@ -152,7 +155,7 @@ fn insert_dynamic(
             .can_sleep(false),
     );
     colliders.insert_with_parent(
-        ColliderBuilder::new(with_face_helpers(&parry_compound(&b.parts), false))
+        ColliderBuilder::new(contact_shape(&parry_compound(&b.parts), false))
             .density(0.0)
             .friction(b.friction as f32)
             .restitution(b.restitution as f32)
@@ -164,16 +167,38 @@ fn insert_dynamic(
     h
 }
 
-/// `shape` (a compound) with the contact features of hull faces of more than four vertices
-/// mended (see the module docs): on the fixed environment (`fixed`) helper slabs covering
-/// each such face; on a moving body its hulls become [`SpreadHull`]s.
-fn with_face_helpers(shape: &SharedShape, fixed: bool) -> SharedShape {
+/// `shape` (a compound) with its contacts mended (see the module docs): on the fixed
+/// environment (`fixed`) helper slabs covering each hull face of more than four vertices; on
+/// a moving body its hulls with such faces become [`SpreadHull`]s and its capsules a
+/// cylinder and two balls.
+fn contact_shape(shape: &SharedShape, fixed: bool) -> SharedShape {
     let Some(c) = shape.as_compound() else {
         return shape.clone();
     };
     let mut parts: Vec<(rapier3d::parry::math::Pose, SharedShape)> = Vec::new();
     let mut changed = false;
     for (pose, s) in c.shapes() {
+        if let (false, Some(cap)) = (fixed, s.as_capsule()) {
+            // The same solid as a cylinder and two balls: rapier's contacts of a capsule
+            // lying along a box's edge tilted it 4 to 20 degrees where a cylinder stays.
+            let (a, b) = (cap.segment.a, cap.segment.b);
+            let axis = b - a;
+            let along = rapier3d::parry::math::Rotation::from_rotation_arc(
+                Vector::Y,
+                axis.normalize_or(Vector::Y),
+            );
+            let mid = rapier3d::parry::math::Pose::from_parts((a + b) / 2.0, along);
+            parts.push((
+                *pose * mid,
+                SharedShape::cylinder(axis.length() / 2.0, cap.radius),
+            ));
+            for end in [a, b] {
+                let at = rapier3d::parry::math::Pose::from_parts(end, Default::default());
+                parts.push((*pose * at, SharedShape::ball(cap.radius)));
+            }
+            changed = true;
+            continue;
+        }
         match s.as_convex_polyhedron() {
             Some(h) if !fixed && has_wide_face(h) => {
                 parts.push((*pose, SharedShape::new(SpreadHull(h.clone()))));
