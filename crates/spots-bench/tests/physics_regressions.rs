@@ -203,3 +203,53 @@ fn truth_suite_subset() {
         }
     }
 }
+
+#[test]
+fn a_capsule_over_its_rails_stays_and_one_past_their_end_falls() {
+    // Truth case overhang #12: a capsule lying along two rails, its centre of mass 1.3 cm
+    // over their end (rapier's capsule contacts along the rails' edges tipped it 20 degrees).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = |com_x: f64| {
+        let rail = |y: f64| {
+            json!({"name": format!("rail{y}"), "fixed": true,
+                   "pose": {"position": [-0.25, y, 0.48]},
+                   "geometry": {"type": "box", "size": [0.5, 0.015, 0.04]}})
+        };
+        json!({
+            "version": 1, "objects": [rail(-0.030333), rail(0.030333)],
+            "target": {"geometry": {"type": "capsule", "radius": 0.038204, "length": 0.051358},
+                       "orientations": [{"rpy_deg": [0.0, 90.0, 0.0]}]},
+            "candidates": {"points": [[com_x, 0.0, 0.5]]},
+        })
+    };
+    for b in backends() {
+        let v = verdicts(dir.path(), &scene(-0.0132), b.as_ref());
+        assert!(v[0].0, "{}: {v:?}", b.name());
+        let v = verdicts(dir.path(), &scene(0.03), b.as_ref());
+        assert!(!v[0].0, "{}: {v:?}", b.name());
+    }
+}
+
+#[test]
+fn a_box_across_a_ledge_edge_comes_to_rest() {
+    // Truth case ledge #16: a 15.6 cm box, its centre of mass 3.3 cm inside the edge. MuJoCo's
+    // box-box contacts made it jitter at 0.5 rad/s after a kick, for ever.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = json!({
+        "version": 1,
+        "objects": [{"name": "ledge", "fixed": true, "pose": {"position": [-0.25, 0.0, 0.35]},
+                     "geometry": {"type": "box", "size": [0.5, 0.5, 0.1]}}],
+        "target": {"geometry": {"type": "box", "size": [0.156379, 0.073226, 0.065197]},
+                   "orientations": [{}]},
+        "candidates": {"points": [[-0.03298, 0.0, 0.4]]},
+        "params": {"seed": 16},
+    });
+    for b in backends() {
+        for seed in 0..4u64 {
+            let mut s = scene.clone();
+            s["params"]["seed"] = json!(seed);
+            let v = verdicts(dir.path(), &s, b.as_ref());
+            assert!(v[0].0, "{} seed {seed}: {v:?}", b.name());
+        }
+    }
+}
