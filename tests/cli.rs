@@ -336,3 +336,39 @@ fn compare_below_min_agreement_exits_1() {
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("dish_rack_small"), "{stderr}");
 }
+
+#[test]
+fn truth_runs_a_seeded_subset_and_rejects_bad_arguments() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("truth.json");
+    let o = cli(&[
+        "truth",
+        "--cases",
+        "2",
+        "--family",
+        "ledge,symmetric",
+        "--backends",
+        "rapier",
+        "--json",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("report")).expect("json");
+    assert_eq!(r["families"].as_array().map(Vec::len), Some(2));
+    assert_eq!(r["families"][0]["engines"][0]["cases"], 2);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| ledge |"));
+    for (args, field) in [
+        (vec!["truth", "--cases", "0"], "--cases"),
+        (vec!["truth", "--family", "nope"], "--family"),
+        (vec!["truth", "--backends", "bullet"], "--backends"),
+        (vec!["truth", "--min-accuracy", "2"], "--min-accuracy"),
+    ] {
+        let o = cli(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(field),
+            "{args:?}"
+        );
+    }
+}

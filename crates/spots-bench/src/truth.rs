@@ -1046,7 +1046,10 @@ pub fn run(
             })
             .collect();
         let path = dir.join("truth.json");
-        let text = serde_json::to_string_pretty(&index).unwrap_or_default();
+        let text = serde_json::to_string_pretty(&index).map_err(|e| BenchError::Generator {
+            what: "truth.json".into(),
+            message: format!("cannot be written as JSON: {e}"),
+        })?;
         std::fs::write(&path, text).map_err(|source| BenchError::Io { path, source })?;
     }
     let records: Vec<CaseRecord> = all
