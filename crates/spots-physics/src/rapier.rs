@@ -183,6 +183,13 @@ fn contact_shape(shape: &SharedShape, fixed: bool) -> SharedShape {
             // lying along a box's edge tilted it 4 to 20 degrees where a cylinder stays.
             let (a, b) = (cap.segment.a, cap.segment.b);
             let axis = b - a;
+            if axis.length() < 1e-6 {
+                // No cylindrical part: a ball.
+                let at = rapier3d::parry::math::Pose::from_parts((a + b) / 2.0, Default::default());
+                parts.push((*pose * at, SharedShape::ball(cap.radius)));
+                changed = true;
+                continue;
+            }
             let along = rapier3d::parry::math::Rotation::from_rotation_arc(
                 Vector::Y,
                 axis.normalize_or(Vector::Y),
