@@ -450,12 +450,7 @@ fn sample_stage(
             while mode_ks.len() < params.modes && !pending.is_empty() {
                 let need = params.modes - mode_ks.len();
                 let batch: Vec<usize> = pending.drain(..need.min(pending.len())).collect();
-                let todo: Vec<usize> = batch
-                    .iter()
-                    .copied()
-                    .filter(|k| !verdict.contains_key(k))
-                    .collect();
-                confirm_batch(&todo, &mut verdict, &stable_idx, rollouts, params, confirm)?;
+                confirm_batch(&batch, &mut verdict, &stable_idx, rollouts, params, confirm)?;
                 mode_ks.extend(batch.into_iter().filter(|k| verdict[k]));
             }
             modes = mode_ks.into_iter().map(make).collect();
@@ -501,19 +496,22 @@ fn confirm_batch(
         }
         return Ok(());
     }
-    let starts: Vec<(usize, crate::math::Pose)> = todo
+    // A stable rollout always has its start pose; one without cannot be confirmed.
+    let (placed, unplaced): (Vec<usize>, Vec<usize>) = todo
+        .into_iter()
+        .partition(|&k| rollouts[stable_idx[k]].start.is_some());
+    for k in unplaced {
+        verdict.insert(k, false);
+    }
+    let starts: Vec<(usize, crate::math::Pose)> = placed
         .iter()
-        .map(|&k| {
+        .filter_map(|&k| {
             let i = stable_idx[k];
-            let start = rollouts[i]
-                .start
-                .map(|s| s.to_pose())
-                .unwrap_or(crate::math::Pose::IDENTITY);
-            (i, start)
+            rollouts[i].start.map(|s| (i, s.to_pose()))
         })
         .collect();
     let ok = confirm(&starts)?;
-    for (k, ok) in todo.into_iter().zip(ok) {
+    for (k, ok) in placed.into_iter().zip(ok) {
         verdict.insert(k, ok);
     }
     Ok(())

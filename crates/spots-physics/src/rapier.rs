@@ -6,7 +6,7 @@
 //! Mass properties come from `spots-core` (the same numbers MuJoCo gets), friction combines
 //! with the max rule (MuJoCo's), and gravity is -9.81 m/s² along z.
 //!
-//! Three contact-model choices make verdicts follow statics on ordinary geometry (see
+//! Four contact-model choices make verdicts follow statics on ordinary geometry (see
 //! `docs/physics-truth.md` for the cases and what each costs):
 //!
 //! * **A 5 mm contact prediction distance** ([`PREDICTION_DISTANCE`]; this rapier's default is
@@ -27,8 +27,8 @@
 //!   vertices spread around it, one of them nearest the contact ([`SpreadHull`], no extra
 //!   cost); the fixed environment's hulls get helper slabs, at most 5 mm thick just inside
 //!   each such face, that cover it with strips of quads (a box near the rim of a round table
-//!   top needs more than one quad). Helpers never change the surface or the mass (colliders have density 0; mass
-//!   properties come from `spots-core`).
+//!   top needs more than one quad). None of this changes the surface or the mass (colliders
+//!   have density 0; mass properties come from `spots-core`).
 
 use rapier3d::parry::bounding_volume::{Aabb, BoundingSphere};
 use rapier3d::parry::math::Real;
@@ -183,25 +183,15 @@ fn contact_shape(shape: &SharedShape, fixed: bool) -> SharedShape {
             // lying along a box's edge tilted it 4 to 20 degrees where a cylinder stays.
             let (a, b) = (cap.segment.a, cap.segment.b);
             let axis = b - a;
-            if axis.length() < 1e-6 {
-                // No cylindrical part: a ball.
-                let at = rapier3d::parry::math::Pose::from_parts((a + b) / 2.0, Default::default());
-                parts.push((*pose * at, SharedShape::ball(cap.radius)));
-                changed = true;
-                continue;
-            }
-            let along = rapier3d::parry::math::Rotation::from_rotation_arc(
-                Vector::Y,
-                axis.normalize_or(Vector::Y),
-            );
-            let mid = rapier3d::parry::math::Pose::from_parts((a + b) / 2.0, along);
-            parts.push((
-                *pose * mid,
-                SharedShape::cylinder(axis.length() / 2.0, cap.radius),
-            ));
-            for end in [a, b] {
-                let at = rapier3d::parry::math::Pose::from_parts(end, Default::default());
-                parts.push((*pose * at, SharedShape::ball(cap.radius)));
+            let ball_at = |p| rapier3d::parry::math::Pose::from_parts(p, Default::default());
+            parts.push((*pose * ball_at(a), SharedShape::ball(cap.radius)));
+            if axis.length() > 1e-6 {
+                let along =
+                    rapier3d::parry::math::Rotation::from_rotation_arc(Vector::Y, axis.normalize());
+                let mid = rapier3d::parry::math::Pose::from_parts((a + b) / 2.0, along);
+                let half = axis.length() / 2.0;
+                parts.push((*pose * mid, SharedShape::cylinder(half, cap.radius)));
+                parts.push((*pose * ball_at(b), SharedShape::ball(cap.radius)));
             }
             changed = true;
             continue;
@@ -289,16 +279,15 @@ impl SpreadHull {
     fn feature(&self, dir: Vector, hint: Option<Vector>, out: &mut PolygonalFeature) {
         let h = &self.0;
         let faces = h.faces();
-        let (fid, face) = faces
+        let best = faces
             .iter()
             .enumerate()
-            .max_by(|a, b| a.1.normal.dot(dir).total_cmp(&b.1.normal.dot(dir)))
-            .expect("a hull has faces");
-        let k = face.num_vertices_or_edges as usize;
-        if k <= 4 {
+            .max_by(|a, b| a.1.normal.dot(dir).total_cmp(&b.1.normal.dot(dir)));
+        let Some((fid, face)) = best.filter(|(_, f)| f.num_vertices_or_edges > 4) else {
             h.local_support_feature(dir, out);
             return;
-        }
+        };
+        let k = face.num_vertices_or_edges as usize;
         let i1 = face.first_vertex_or_edge as usize;
         let vids = &h.vertices_adj_to_face()[i1..i1 + k];
         let eids = &h.edges_adj_to_face()[i1..i1 + k];

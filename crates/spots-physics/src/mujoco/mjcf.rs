@@ -208,18 +208,14 @@ fn geom_shape(p: &ConvexPart, mesh_name: &str, assets: &mut String, moving: bool
             // as a hull (general convex collision with `multiccd`) it comes to rest. Fixed
             // boxes stay boxes: box-hull pairs take the general path.
             let h = *half_extents;
-            let mut v = String::new();
-            for i in 0..8 {
-                if i > 0 {
-                    v.push(' ');
-                }
-                let sx = if i & 1 == 0 { -h.x } else { h.x };
-                let sy = if i & 2 == 0 { -h.y } else { h.y };
-                let sz = if i & 4 == 0 { -h.z } else { h.z };
-                v.push_str(&vec3(DVec3::new(sx, sy, sz)));
-            }
-            let _ = writeln!(assets, "    <mesh name=\"{mesh_name}\" vertex=\"{v}\"/>");
-            format!("type=\"mesh\" mesh=\"{mesh_name}\"")
+            let corners = (0..8).map(|i| {
+                DVec3::new(
+                    if i & 1 == 0 { -h.x } else { h.x },
+                    if i & 2 == 0 { -h.y } else { h.y },
+                    if i & 4 == 0 { -h.z } else { h.z },
+                )
+            });
+            mesh_geom(mesh_name, corners, assets)
         }
         ConvexShape::Box { half_extents } => {
             format!("type=\"box\" size=\"{}\"", vec3(*half_extents))
@@ -235,18 +231,12 @@ fn geom_shape(p: &ConvexPart, mesh_name: &str, assets: &mut String, moving: bool
             // points past the end of its support, which held a cylinder up with its centre of
             // mass 7 cm past the end of its rails. A hull gets correct contact patches.
             // The radius error is r (1 - cos(pi / 48)), 0.2 %.
-            let mut v = String::new();
-            for k in 0..CYLINDER_SIDES {
+            let rim = (0..CYLINDER_SIDES).flat_map(|k| {
                 let a = std::f64::consts::TAU * k as f64 / CYLINDER_SIDES as f64;
-                for z in [-*half_length, *half_length] {
-                    if !v.is_empty() {
-                        v.push(' ');
-                    }
-                    v.push_str(&vec3(DVec3::new(radius * a.cos(), radius * a.sin(), z)));
-                }
-            }
-            let _ = writeln!(assets, "    <mesh name=\"{mesh_name}\" vertex=\"{v}\"/>");
-            format!("type=\"mesh\" mesh=\"{mesh_name}\"")
+                [-*half_length, *half_length]
+                    .map(|z| DVec3::new(radius * a.cos(), radius * a.sin(), z))
+            });
+            mesh_geom(mesh_name, rim, assets)
         }
         ConvexShape::Capsule {
             radius,
@@ -256,18 +246,20 @@ fn geom_shape(p: &ConvexPart, mesh_name: &str, assets: &mut String, moving: bool
             num(*radius),
             num(*half_length)
         ),
-        ConvexShape::Hull { points } => {
-            let mut v = String::new();
-            for (k, q) in points.iter().enumerate() {
-                if k > 0 {
-                    v.push(' ');
-                }
-                v.push_str(&vec3(*q));
-            }
-            let _ = writeln!(assets, "    <mesh name=\"{mesh_name}\" vertex=\"{v}\"/>");
-            format!("type=\"mesh\" mesh=\"{mesh_name}\"")
-        }
+        ConvexShape::Hull { points } => mesh_geom(mesh_name, points.iter().copied(), assets),
     }
+}
+
+/// Adds a mesh asset (MuJoCo collides its convex hull) with these vertices, and returns the
+/// geom attributes that use it.
+fn mesh_geom(name: &str, vertices: impl Iterator<Item = DVec3>, assets: &mut String) -> String {
+    let v: Vec<String> = vertices.map(vec3).collect();
+    let _ = writeln!(
+        assets,
+        "    <mesh name=\"{name}\" vertex=\"{}\"/>",
+        v.join(" ")
+    );
+    format!("type=\"mesh\" mesh=\"{name}\"")
 }
 
 /// MuJoCo has no restitution coefficient: its contacts are damped springs (`solref` =
