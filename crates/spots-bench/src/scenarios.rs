@@ -209,6 +209,7 @@ pub fn generate(
                     .unwrap_or(spots_core::candidates::DEFAULT_ON_SPACING);
                 points.extend(
                     spots_core::candidates::support_points(&prepared, bi, spacing)
+                        .map_err(|e| invalid(&e))?
                         .into_iter()
                         .map(|p| p.to_array()),
                 );

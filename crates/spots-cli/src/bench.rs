@@ -67,9 +67,6 @@ pub struct BenchArgs {
 /// failures (exit 1).
 pub fn run(a: &BenchArgs) -> Result<(), CliError> {
     let bad = |m: String| CliError::input(anyhow!(m));
-    if a.threads == Some(0) {
-        return Err(bad("--threads: must be at least 1".into()));
-    }
     if a.samples == 0 {
         return Err(bad("--samples: must be at least 1".into()));
     }
@@ -121,11 +118,7 @@ pub fn run(a: &BenchArgs) -> Result<(), CliError> {
         ))
     })?;
     let chooser = spots_reason::scene::chooser(kind).map_err(crate::reason::reason_error)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .context("starting worker threads")
-        .map_err(CliError::runtime)?;
+    let pool = crate::worker_pool(a.threads)?;
     let cfg = TableConfig {
         scenarios,
         trials,

@@ -104,11 +104,6 @@ pub struct Case {
 /// # Errors
 /// Bad input (exit 2), runtime failures (exit 1), or an agreement below `--min-agreement` (exit 1).
 pub fn run(a: &CompareArgs) -> Result<(), CliError> {
-    if a.threads == Some(0) {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--threads: must be at least 1"
-        )));
-    }
     if let Some(m) = a.min_agreement
         && !(0.0..=100.0).contains(&m)
     {
@@ -128,11 +123,7 @@ pub fn run(a: &CompareArgs) -> Result<(), CliError> {
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .context("starting worker threads")
-        .map_err(CliError::runtime)?;
+    let pool = crate::worker_pool(a.threads)?;
     let opts = VerifyOptions {
         seed: a.seed,
         ..VerifyOptions::default()

@@ -85,6 +85,28 @@ impl From<spots_core::SpotsError> for CliError {
     }
 }
 
+/// The worker pool for `--threads`: 0 is bad input, more than
+/// [`spots_core::limits::MAX_THREADS`] are capped with a warning on stderr, none means all
+/// cores.
+///
+/// # Errors
+/// `--threads 0` (exit 2), or threads that cannot start (exit 1).
+pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
+    if threads == Some(0) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--threads: must be at least 1"
+        )));
+    }
+    let (n, capped) = spots_core::limits::thread_count(threads);
+    if let Some(w) = capped {
+        eprintln!("warning: --threads: {w}");
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| CliError::runtime(anyhow::Error::new(e).context("starting worker threads")))
+}
+
 /// Writes to stdout; a closed pipe (e.g. `| head`) is not an error.
 ///
 /// # Errors

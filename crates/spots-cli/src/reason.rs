@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use spots_reason::scene::ReasonerKind;
-use spots_reason::{EmbeddedReasoner, FallbackReasoner, LlmReasoner, ReasonError, Reasoner};
+use spots_reason::{LlmOptions, ReasonError};
 
 use crate::CliError;
 
@@ -17,6 +17,34 @@ pub struct ReasonArgs {
     /// Which reasoner: embedded, llm (falls back to embedded with a warning), llm-strict.
     #[arg(long, default_value = "embedded")]
     pub reasoner: String,
+    #[command(flatten)]
+    pub llm: LlmArgs,
+}
+
+/// The LLM reasoner's limits, for `--reasoner llm` and `llm-strict` (`verify` and `reason`).
+#[derive(Args, Debug, Clone, Default)]
+pub struct LlmArgs {
+    /// Seconds one LLM request may take: connect, send and read the reply (overrides
+    /// SPOTS_LLM_TIMEOUT; default 30; at most 3600).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub llm_timeout: Option<f64>,
+    /// Seconds one query may spend on the LLM in all, retries and waits included (overrides
+    /// SPOTS_LLM_BUDGET; default 90; at most 3600).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub llm_budget: Option<f64>,
+}
+
+impl LlmArgs {
+    /// The options these flags set.
+    ///
+    /// # Errors
+    /// A value that is not a number of seconds above 0 and at most 3600 (exit 2).
+    pub fn options(&self) -> Result<LlmOptions, CliError> {
+        LlmOptions::from_secs(self.llm_timeout, self.llm_budget).map_err(|(which, why)| {
+            let flag = ["--llm-timeout", "--llm-budget"][which.min(1)];
+            CliError::input(anyhow::anyhow!("{flag}: {why}"))
+        })
+    }
 }
 
 /// Maps a reasoner error to an exit code: bad queries are bad input (2), the rest runtime (1).
@@ -44,18 +72,12 @@ pub fn run(a: &ReasonArgs) -> Result<(), CliError> {
         }
         Some(k) => k,
     };
+    let llm = a.llm.options()?;
     let queries = spots_reason::load_queries(&a.query).map_err(reason_error)?;
     // Models load once, then every query is answered in order.
-    let reasoner: Box<dyn Reasoner> = match kind {
-        ReasonerKind::Llm { strict } => Box::new(
-            FallbackReasoner::new(
-                Box::new(LlmReasoner::from_env().map_err(reason_error)?),
-                Box::new(EmbeddedReasoner::new().map_err(reason_error)?),
-            )
-            .strict(strict),
-        ),
-        _ => Box::new(EmbeddedReasoner::new().map_err(reason_error)?),
-    };
+    let reasoner = spots_reason::scene::reasoner(kind, &llm)
+        .map_err(reason_error)?
+        .ok_or_else(|| CliError::input(anyhow::anyhow!("--reasoner: none ranks nothing")))?;
     let mut answers = Vec::with_capacity(queries.len());
     for q in &queries {
         let r = reasoner.rank(q).map_err(reason_error)?;

@@ -58,9 +58,6 @@ pub fn run(a: &TruthArgs) -> Result<(), CliError> {
             a.cases
         )));
     }
-    if a.threads == Some(0) || a.threads.is_some_and(|t| t > 1024) {
-        return Err(bad("--threads: must be from 1 to 1024".into()));
-    }
     if let Some(m) = a.min_accuracy
         && !(0.0..=1.0).contains(&m)
     {
@@ -101,11 +98,7 @@ pub fn run(a: &TruthArgs) -> Result<(), CliError> {
         .collect::<Result<Vec<_>, _>>()?;
     let refs: Vec<&dyn spots_core::physics::PhysicsBackend> =
         backends.iter().map(|b| b.as_ref()).collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .context("starting worker threads")
-        .map_err(CliError::runtime)?;
+    let pool = crate::worker_pool(a.threads)?;
     if let Some(d) = &a.scenes {
         std::fs::create_dir_all(d)
             .with_context(|| format!("--scenes: creating {}", d.display()))

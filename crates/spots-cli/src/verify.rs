@@ -38,6 +38,8 @@ pub struct VerifyArgs {
     /// The operator's preference, e.g. "sort by colour" (overrides the scene's `instruction`).
     #[arg(long)]
     pub instruction: Option<String>,
+    #[command(flatten)]
+    pub llm: crate::reason::LlmArgs,
     /// Record the run to this MCAP file for Foxglove (atomically; see docs/visualizing.md).
     #[arg(long)]
     pub record: Option<PathBuf>,
@@ -51,11 +53,6 @@ pub struct VerifyArgs {
 /// # Errors
 /// Bad input (exit 2) or runtime failures (exit 1).
 pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
-    if a.threads == Some(0) {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--threads: must be at least 1"
-        )));
-    }
     if a.samples == Some(0) {
         return Err(CliError::input(anyhow::anyhow!(
             "--samples: must be at least 1"
@@ -70,11 +67,7 @@ pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
     })?;
     let src = spots_core::load_scene(&a.scene)
         .map_err(|e| CliError::from(spots_core::SpotsError::from(e)))?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .context("starting worker threads")
-        .map_err(CliError::runtime)?;
+    let pool = crate::worker_pool(a.threads)?;
     let kind = match a.reasoner.as_deref() {
         Some(name) => ReasonerKind::parse(name).ok_or_else(|| {
             CliError::input(anyhow::anyhow!(
@@ -83,7 +76,8 @@ pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
         })?,
         None => spots_reason::scene::default_kind(&src.scene),
     };
-    let chooser = spots_reason::scene::chooser(kind).map_err(crate::reason::reason_error)?;
+    let chooser = spots_reason::scene::chooser_with(kind, &a.llm.options()?)
+        .map_err(crate::reason::reason_error)?;
     let opts = VerifyOptions {
         seed: a.seed,
         samples: a.samples,

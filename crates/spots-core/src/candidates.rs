@@ -83,7 +83,8 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
                     format!("{name:?} is not a fixed object; supports must be fixed"),
                 ));
             };
-            let found = support_points(scene, bi, spacing);
+            let found = support_points(scene, bi, spacing)
+                .map_err(|m| SceneError::new("candidates.spacing", format!("on {name:?}: {m}")))?;
             if found.is_empty() {
                 return Err(SceneError::new(
                     format!("candidates.on[{i}]"),
@@ -98,6 +99,13 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
         }
     }
     let yaws = spec.yaw_deg.clone().unwrap_or_else(|| vec![0.0]);
+    let (np, no, ny) = (points.len(), scene.orientations.len(), yaws.len());
+    crate::limits::count(
+        np as f64 * no as f64 * ny as f64,
+        crate::limits::MAX_CANDIDATES,
+        "candidates",
+        &format!("{np} points × {no} orientations × {ny} yaws"),
+    )?;
     let mut out = Vec::with_capacity(points.len() * yaws.len() * scene.orientations.len());
     for (point, support) in &points {
         for (oi, (_, q)) in scene.orientations.iter().enumerate() {
@@ -123,7 +131,15 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
 ///
 /// Every surface along each ray counts (so all tiers of a shelf are found), as long as it
 /// faces up and the space just above it is free.
-pub fn support_points(scene: &PreparedScene, bi: usize, spacing: f64) -> Vec<DVec3> {
+///
+/// # Errors
+/// More than [`crate::limits::MAX_SURFACE_SAMPLES`] rays (the footprint over `spacing`
+/// squared), checked before any is cast.
+pub fn support_points(
+    scene: &PreparedScene,
+    bi: usize,
+    spacing: f64,
+) -> Result<Vec<DVec3>, String> {
     let compound = scene
         .static_shape
         .as_compound()
@@ -139,7 +155,7 @@ pub fn support_points(scene: &PreparedScene, bi: usize, spacing: f64) -> Vec<DVe
         }
     }
     if lo.x > hi.x {
-        return Vec::new();
+        return Ok(Vec::new());
     }
     let top = compound.local_aabb().maxs.z + 0.05;
     let min_nz = MAX_SUPPORT_SLOPE_DEG.to_radians().cos() as f32;
@@ -147,8 +163,19 @@ pub fn support_points(scene: &PreparedScene, bi: usize, spacing: f64) -> Vec<DVe
     // rounded: no ray runs along the body's outer edge, and a footprint that is a whole
     // number of spacings (the usual case for designed assets) is far from the rounding
     // boundary, so a micrometre of pose noise does not add or drop a row.
-    let cells = |extent: f32| ((f64::from(extent) / spacing).round() as usize).max(1);
-    let (nx, ny) = (cells(hi.x - lo.x), cells(hi.y - lo.y));
+    let cells = |extent: f32| (f64::from(extent) / spacing).round().max(1.0);
+    let rays = cells(hi.x - lo.x) * cells(hi.y - lo.y);
+    // `!(rays <= max)` also catches the infinity of a subnormal spacing.
+    if !(rays <= crate::limits::MAX_SURFACE_SAMPLES as f64) {
+        return Err(format!(
+            "a {:.3} m × {:.3} m footprint at spacing {spacing} m needs {rays:.3e} ray casts; \
+             the limit is {:e}: use a coarser spacing",
+            hi.x - lo.x,
+            hi.y - lo.y,
+            crate::limits::MAX_SURFACE_SAMPLES
+        ));
+    }
+    let (nx, ny) = (cells(hi.x - lo.x) as usize, cells(hi.y - lo.y) as usize);
     let ox = f64::from(lo.x) + (f64::from(hi.x - lo.x) - (nx - 1) as f64 * spacing) / 2.0;
     let oy = f64::from(lo.y) + (f64::from(hi.y - lo.y) - (ny - 1) as f64 * spacing) / 2.0;
     let mut out = Vec::new();
@@ -184,7 +211,7 @@ pub fn support_points(scene: &PreparedScene, bi: usize, spacing: f64) -> Vec<DVe
         }
     }
     out.dedup_by(|a, b| (*a - *b).length() < 1e-6);
-    out
+    Ok(out)
 }
 
 /// Places a candidate: lift above the point (as far as fits, up to `placement.lift`), check

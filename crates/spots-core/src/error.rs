@@ -17,12 +17,25 @@ pub struct SceneError {
 
 impl SceneError {
     /// A new error for `field`.
+    ///
+    /// Field and message are cut to about [`MAX_ECHO`] characters each (keeping the end,
+    /// where a position is), so an error never echoes a megabyte of the user's input.
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
         Self {
             file: None,
-            field: field.into(),
-            message: message.into(),
+            field: truncate(&field.into(), MAX_ECHO),
+            message: truncate(&message.into(), 3 * MAX_ECHO),
         }
+    }
+
+    /// Appends ` at line L column C` unless the message has a position already.
+    pub fn at(mut self, position: Option<(usize, usize)>) -> Self {
+        if let Some((line, column)) = position {
+            if !self.message.contains(" at line ") {
+                self.message = format!("{} at line {line} column {column}", self.message);
+            }
+        }
+        self
     }
 
     /// Attaches the file name, unless one is set already.
@@ -32,6 +45,30 @@ impl SceneError {
         }
         self
     }
+}
+
+/// About how many characters of a user's value an error message echoes.
+pub const MAX_ECHO: usize = 100;
+
+/// `text` cut to at most about `max` characters: the start and the end, with the number of
+/// characters left out between them.
+///
+/// ```
+/// let t = spots_core::error::truncate(&"x".repeat(1_000_000), 100);
+/// assert!(t.len() < 150 && t.contains("999"));
+/// ```
+pub fn truncate(text: &str, max: usize) -> String {
+    let n = text.chars().count();
+    if n <= max {
+        return text.to_owned();
+    }
+    let head: String = text.chars().take(max * 2 / 3).collect();
+    let tail_len = max / 3;
+    let tail: String = text.chars().skip(n - tail_len).collect();
+    format!(
+        "{head}…[{} characters]…{tail}",
+        n - head.chars().count() - tail_len
+    )
 }
 
 /// A failure inside a physics backend (a runtime failure, exit code 1).

@@ -291,8 +291,21 @@ pub fn convex_parts(
 /// Reads a triangle mesh: vertices (scaled) and triangles.
 ///
 /// # Errors
-/// A message saying what is wrong with the file.
+/// A message saying what is wrong with the file: unreadable, malformed, too few or too many
+/// vertices or triangles ([`crate::limits::MAX_MESH_VERTICES`],
+/// [`crate::limits::MAX_MESH_TRIANGLES`]), non-finite, or scaled past
+/// [`crate::limits::MAX_COORDINATE`].
 pub fn read_mesh(path: &Path, scale: DVec3) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
+    use crate::limits::{MAX_COORDINATE, MAX_FILE_BYTES, MAX_MESH_TRIANGLES, MAX_MESH_VERTICES};
+    let bytes = std::fs::metadata(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?
+        .len();
+    if bytes > MAX_FILE_BYTES {
+        return Err(format!(
+            "{}: mesh file is {bytes} bytes; the limit is {MAX_FILE_BYTES} (64 MiB). {SIMPLIFY}",
+            path.display()
+        ));
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -348,11 +361,40 @@ pub fn read_mesh(path: &Path, scale: DVec3) -> Result<(Vec<DVec3>, Vec<[u32; 3]>
             tris.len()
         ));
     }
+    if verts.len() > MAX_MESH_VERTICES || tris.len() > MAX_MESH_TRIANGLES {
+        return Err(format!(
+            "{}: mesh has {} vertices and {} triangles; the limits are {MAX_MESH_VERTICES} and \
+             {MAX_MESH_TRIANGLES}. {SIMPLIFY}",
+            path.display(),
+            verts.len(),
+            tris.len()
+        ));
+    }
     if verts.iter().any(|v: &DVec3| !v.is_finite()) {
         return Err(format!("{}: mesh has non-finite vertices", path.display()));
     }
-    Ok((verts.into_iter().map(|v| v * scale).collect(), tris))
+    if tris.iter().flatten().any(|&i| i as usize >= verts.len()) {
+        return Err(format!(
+            "{}: a triangle refers to a vertex past the {} the mesh has",
+            path.display(),
+            verts.len()
+        ));
+    }
+    let verts: Vec<DVec3> = verts.into_iter().map(|v| v * scale).collect();
+    if verts.iter().any(|v| v.abs().max_element() > MAX_COORDINATE) {
+        return Err(format!(
+            "{}: scaled mesh reaches past {MAX_COORDINATE} m from its origin; check `scale` \
+             (e.g. [0.001, 0.001, 0.001] for a mesh in millimetres)",
+            path.display()
+        ));
+    }
+    Ok((verts, tris))
 }
+
+/// How to make a mesh small enough: collision needs far fewer triangles than rendering.
+const SIMPLIFY: &str = "Simplify it for collision first (trimesh: \
+    `mesh.simplify_quadric_decimation(face_count=20000)`; Blender: Decimate; MeshLab: \
+    Quadric Edge Collapse), or give its convex parts as a `compound`";
 
 fn mesh_parts(
     path: &Path,

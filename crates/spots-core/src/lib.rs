@@ -18,6 +18,8 @@ pub mod candidates;
 pub mod density;
 pub mod error;
 pub mod geometry;
+pub mod json;
+pub mod limits;
 pub mod load;
 pub mod math;
 pub mod outline;

@@ -4,6 +4,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use crate::error::SceneError;
+use crate::limits::{self, count, in_range};
 use crate::scene::{
     CandidateSpec, Criterion, FORMAT_VERSION, Geometry, MeshCollision, Object, OrientationSpec,
     Params, PoseSpec, Scene, Target,
@@ -26,14 +27,16 @@ pub struct SceneSource {
 /// A [`SceneError`] naming the file and field for unreadable files, malformed JSON,
 /// unknown fields, and every validation failure (see [`validate`]).
 pub fn load_scene(path: &Path) -> Result<SceneSource, SceneError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SceneError::new("(file)", format!("cannot read: {e}")).in_file(path))?;
+    let text = read_text(path)?;
     let base_dir = path
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
     let scene = parse_scene(&text).map_err(|e| e.in_file(path))?;
-    validate(&scene, &base_dir).map_err(|e| e.in_file(path))?;
+    validate(&scene, &base_dir).map_err(|e| {
+        let at = crate::json::locate(&text, &e.field);
+        e.at(at).in_file(path)
+    })?;
     Ok(SceneSource {
         scene,
         base_dir,
@@ -41,10 +44,29 @@ pub fn load_scene(path: &Path) -> Result<SceneSource, SceneError> {
     })
 }
 
-/// Parses scene JSON without validating it. Errors name the JSON path of the bad field.
+/// Reads a JSON input file of at most [`limits::MAX_FILE_BYTES`], naming it on error.
 ///
 /// # Errors
-/// Malformed JSON, wrong types and unknown fields.
+/// An unreadable, too large or non-UTF-8 file.
+pub fn read_text(path: &Path) -> Result<String, SceneError> {
+    let err = |m: String| SceneError::new("(file)", m).in_file(path);
+    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    if meta.len() > limits::MAX_FILE_BYTES {
+        return Err(err(format!(
+            "file is {} bytes; the limit is {} (64 MiB)",
+            meta.len(),
+            limits::MAX_FILE_BYTES
+        )));
+    }
+    std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))
+}
+
+/// Parses scene JSON without validating it. Errors name the JSON path of the bad field,
+/// and the line and column.
+///
+/// # Errors
+/// Malformed JSON, wrong types, unknown fields, duplicate keys, integer variant tags and
+/// text longer than [`limits::MAX_FILE_BYTES`].
 pub fn parse_scene(text: &str) -> Result<Scene, SceneError> {
     parse_json(text)
 }
@@ -54,6 +76,24 @@ pub fn parse_scene(text: &str) -> Result<Scene, SceneError> {
 /// # Errors
 /// Malformed JSON, wrong types and unknown fields.
 pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
+    if text.len() as u64 > limits::MAX_FILE_BYTES {
+        return Err(SceneError::new(
+            "(root)",
+            format!(
+                "JSON text is {} bytes; the limit is {} (64 MiB)",
+                text.len(),
+                limits::MAX_FILE_BYTES
+            ),
+        ));
+    }
+    crate::json::strict_check(text).map_err(|e| {
+        let field = if e.field == "." {
+            "(root)".to_owned()
+        } else {
+            e.field
+        };
+        SceneError::new(field, e.message).at(Some((e.line, e.column)))
+    })?;
     let de = &mut serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
@@ -101,6 +141,16 @@ pub fn validate(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
             ),
         ));
     }
+    if scene.objects.len() > limits::MAX_OBJECTS {
+        return Err(SceneError::new(
+            "objects",
+            format!(
+                "{} objects; the limit is {}",
+                scene.objects.len(),
+                limits::MAX_OBJECTS
+            ),
+        ));
+    }
     let mut names = BTreeSet::new();
     for (i, obj) in scene.objects.iter().enumerate() {
         let f = format!("objects[{i}]");
@@ -115,9 +165,7 @@ pub fn validate(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
     for (i, obj) in scene.objects.iter().enumerate() {
         for (k, r) in obj.regions.iter().enumerate() {
             let f = format!("objects[{i}].regions[{k}]");
-            if r.name.trim().is_empty() {
-                return Err(SceneError::new(format!("{f}.name"), "must not be empty"));
-            }
+            name(&r.name, &format!("{f}.name"))?;
             if !names.insert(r.name.as_str()) {
                 return Err(SceneError::new(
                     format!("{f}.name"),
@@ -128,8 +176,9 @@ pub fn validate(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
                 ));
             }
             validate_pose(&r.pose, &format!("{f}.pose"))?;
+            attribute_names(&r.attributes, &format!("{f}.attributes"))?;
             for (a, s) in r.size.iter().enumerate() {
-                positive(*s, &format!("{f}.size[{a}]"))?;
+                size(*s, &format!("{f}.size[{a}]"))?;
             }
         }
     }
@@ -140,10 +189,9 @@ pub fn validate(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
 }
 
 fn validate_object(obj: &Object, f: &str, base_dir: &Path) -> Result<(), SceneError> {
-    if obj.name.trim().is_empty() {
-        return Err(SceneError::new(format!("{f}.name"), "must not be empty"));
-    }
+    name(&obj.name, &format!("{f}.name"))?;
     validate_pose(&obj.pose, &format!("{f}.pose"))?;
+    attribute_names(&obj.attributes, &format!("{f}.attributes"))?;
     validate_geometry(&obj.geometry, &format!("{f}.geometry"), base_dir)?;
     validate_physical(obj.mass, obj.density, obj.friction, obj.restitution, f)
 }
@@ -174,9 +222,7 @@ fn validate_mjcf(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
                 "`mjcf_body` names a body of the scene's MJCF environment, but the scene has no `mjcf`",
             ));
         }
-        if body.trim().is_empty() {
-            return Err(SceneError::new("target.geometry.body", "must not be empty"));
-        }
+        name(body, "target.geometry.body")?;
         if t.mass.is_some() || t.density.is_some() {
             return Err(SceneError::new(
                 if t.mass.is_some() {
@@ -196,6 +242,8 @@ fn validate_target(t: &Target, base_dir: &Path) -> Result<(), SceneError> {
         validate_geometry(&t.geometry, "target.geometry", base_dir)?;
     }
     validate_physical(t.mass, t.density, t.friction, t.restitution, "target")?;
+    name(&t.name, "target.name")?;
+    attribute_names(&t.attributes, "target.attributes")?;
     if t.orientations.is_empty() {
         return Err(SceneError::new(
             "target.orientations",
@@ -231,19 +279,21 @@ fn validate_physical(
         ));
     }
     if let Some(m) = mass {
-        positive(m, &format!("{f}.mass"))?;
+        let (lo, hi) = limits::MASS_RANGE;
+        in_range(m, lo, hi, &format!("{f}.mass"), "a mass in kg")?;
     }
     if let Some(d) = density {
-        positive(d, &format!("{f}.density"))?;
+        let (lo, hi) = limits::DENSITY_RANGE;
+        in_range(d, lo, hi, &format!("{f}.density"), "a density in kg/m³")?;
     }
     if let Some(mu) = friction {
-        finite(mu, &format!("{f}.friction"))?;
-        if mu < 0.0 {
-            return Err(SceneError::new(
-                format!("{f}.friction"),
-                format!("must be >= 0, got {mu}"),
-            ));
-        }
+        in_range(
+            mu,
+            0.0,
+            limits::MAX_FRICTION,
+            &format!("{f}.friction"),
+            "a friction coefficient",
+        )?;
     }
     if let Some(e) = restitution {
         finite(e, &format!("{f}.restitution"))?;
@@ -259,7 +309,7 @@ fn validate_physical(
 
 /// Checks a pose: finite, a non-zero quaternion, not both orientation forms.
 pub(crate) fn validate_pose(p: &PoseSpec, f: &str) -> Result<(), SceneError> {
-    finite_arr(&p.position, &format!("{f}.position"))?;
+    coordinates(&p.position, &format!("{f}.position"))?;
     rotation_forms(p.quaternion, p.rpy_deg, f)
 }
 
@@ -280,7 +330,7 @@ fn rotation_forms(q: Option<[f64; 4]>, rpy: Option<[f64; 3]>, f: &str) -> Result
         if crate::math::quat_from_wxyz(q).is_none() {
             return Err(SceneError::new(
                 fq,
-                "quaternion [w, x, y, z] must not be zero",
+                "quaternion [w, x, y, z] must have a non-zero, finite norm",
             ));
         }
     }
@@ -292,15 +342,15 @@ fn rotation_forms(q: Option<[f64; 4]>, rpy: Option<[f64; 3]>, f: &str) -> Result
 
 fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Result<(), SceneError> {
     match g {
-        Geometry::Box { size } => {
-            for (k, s) in size.iter().enumerate() {
-                positive(*s, &format!("{f}.size[{k}]"))?;
+        Geometry::Box { size: s } => {
+            for (k, v) in s.iter().enumerate() {
+                size(*v, &format!("{f}.size[{k}]"))?;
             }
         }
-        Geometry::Sphere { radius } => positive(*radius, &format!("{f}.radius"))?,
+        Geometry::Sphere { radius } => size(*radius, &format!("{f}.radius"))?,
         Geometry::Cylinder { radius, length } | Geometry::Capsule { radius, length } => {
-            positive(*radius, &format!("{f}.radius"))?;
-            positive(*length, &format!("{f}.length"))?;
+            size(*radius, &format!("{f}.radius"))?;
+            size(*length, &format!("{f}.length"))?;
         }
         Geometry::Mesh {
             file,
@@ -309,7 +359,8 @@ fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Result<(), Scene
         } => {
             existing_file(base_dir, file, &format!("{f}.file"), &["obj", "stl"])?;
             for (k, s) in scale.iter().enumerate() {
-                positive(*s, &format!("{f}.scale[{k}]"))?;
+                let (lo, hi) = limits::MESH_SCALE_RANGE;
+                in_range(*s, lo, hi, &format!("{f}.scale[{k}]"), "a mesh scale")?;
             }
             if let MeshCollision::Decompose {
                 resolution,
@@ -317,17 +368,24 @@ fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Result<(), Scene
                 max_parts,
             } = collision
             {
-                if *resolution < 8 {
+                let (max_res, max_parts_limit) = limits::MAX_VHACD;
+                if !(8..=max_res).contains(resolution) {
                     return Err(SceneError::new(
                         format!("{f}.collision.resolution"),
-                        format!("must be at least 8, got {resolution}"),
+                        format!("must be in [8, {max_res}], got {resolution}"),
                     ));
                 }
-                positive(*concavity, &format!("{f}.collision.concavity"))?;
-                if *max_parts == 0 {
+                in_range(
+                    *concavity,
+                    f64::MIN_POSITIVE,
+                    1.0,
+                    &format!("{f}.collision.concavity"),
+                    "a concavity (a fraction of the mesh size)",
+                )?;
+                if !(1..=max_parts_limit).contains(max_parts) {
                     return Err(SceneError::new(
                         format!("{f}.collision.max_parts"),
-                        "must be at least 1",
+                        format!("must be in [1, {max_parts_limit}], got {max_parts}"),
                     ));
                 }
             }
@@ -335,6 +393,12 @@ fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Result<(), Scene
         Geometry::Compound { parts } => {
             if parts.is_empty() {
                 return Err(SceneError::new(format!("{f}.parts"), "must not be empty"));
+            }
+            if parts.len() > limits::MAX_PARTS {
+                return Err(SceneError::new(
+                    format!("{f}.parts"),
+                    format!("{} parts; the limit is {}", parts.len(), limits::MAX_PARTS),
+                ));
             }
             for (i, p) in parts.iter().enumerate() {
                 validate_pose(&p.pose, &format!("{f}.parts[{i}].pose"))?;
@@ -399,13 +463,13 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
             ));
         }
         for (i, p) in points.iter().enumerate() {
-            finite_arr(p, &format!("candidates.points[{i}]"))?;
+            coordinates(p, &format!("candidates.points[{i}]"))?;
         }
     }
     if let Some(g) = &c.grid {
-        finite_arr(&g.min, "candidates.grid.min")?;
-        finite_arr(&g.max, "candidates.grid.max")?;
-        positive(g.spacing, "candidates.grid.spacing")?;
+        coordinates(&g.min, "candidates.grid.min")?;
+        coordinates(&g.max, "candidates.grid.max")?;
+        size(g.spacing, "candidates.grid.spacing")?;
         for k in 0..3 {
             if g.max[k] < g.min[k] {
                 return Err(SceneError::new(
@@ -417,12 +481,12 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
         let n: f64 = (0..3)
             .map(|k| ((g.max[k] - g.min[k]) / g.spacing).floor() + 1.0)
             .product();
-        if n > 1.0e6 {
-            return Err(SceneError::new(
-                "candidates.grid.spacing",
-                format!("grid would have {n:.0} points; the limit is 1e6"),
-            ));
-        }
+        count(
+            n,
+            limits::MAX_CANDIDATES,
+            "candidates.grid.spacing",
+            "the grid's point count",
+        )?;
     }
     if let Some(on) = &c.on {
         if on.is_empty() {
@@ -447,7 +511,7 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
         ));
     }
     if let Some(s) = c.spacing {
-        positive(s, "candidates.spacing")?;
+        size(s, "candidates.spacing")?;
     }
     if let Some(yaws) = &c.yaw_deg {
         if yaws.is_empty() {
@@ -460,20 +524,38 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
             finite(*y, &format!("candidates.yaw_deg[{i}]"))?;
         }
     }
+    // Points and grids are counted here; `on` surfaces once they are ray-cast.
+    let points = c.points.as_ref().map(|p| p.len() as f64).or_else(|| {
+        c.grid.as_ref().map(|g| {
+            (0..3)
+                .map(|k| ((g.max[k] - g.min[k]) / g.spacing).floor() + 1.0)
+                .product()
+        })
+    });
+    if let Some(points) = points {
+        let (o, y) = (
+            scene.target.orientations.len(),
+            c.yaw_deg.as_ref().map_or(1, Vec::len),
+        );
+        count(
+            points * o as f64 * y as f64,
+            limits::MAX_CANDIDATES,
+            "candidates",
+            &format!("{points} points × {o} orientations × {y} yaws"),
+        )?;
+    }
     Ok(())
 }
 
 fn validate_params(p: &Params) -> Result<(), SceneError> {
-    positive(p.timestep, "params.timestep")?;
-    if p.timestep > 0.05 {
-        return Err(SceneError::new(
-            "params.timestep",
-            format!(
-                "{} s is too coarse for contact; use at most 0.05",
-                p.timestep
-            ),
-        ));
-    }
+    // Coarser than 0.05 s is too coarse for contact.
+    in_range(
+        p.timestep,
+        limits::MIN_TIMESTEP,
+        0.05,
+        "params.timestep",
+        "a timestep in s",
+    )?;
     positive(p.sample_interval, "params.sample_interval")?;
     if p.sample_interval < p.timestep {
         return Err(SceneError::new(
@@ -481,13 +563,51 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
             "must be at least one timestep",
         ));
     }
-    positive(p.settle_time, "params.settle_time")?;
-    positive(p.perturbation.duration, "params.perturbation.duration")?;
-    non_negative(p.perturbation.linear, "params.perturbation.linear")?;
-    non_negative(p.perturbation.angular, "params.perturbation.angular")?;
+    for (v, f) in [
+        (p.sample_interval, "params.sample_interval"),
+        (p.settle_time, "params.settle_time"),
+        (p.perturbation.duration, "params.perturbation.duration"),
+        (p.rest_time, "params.rest_time"),
+    ] {
+        positive(v, f)?;
+        in_range(v, 0.0, limits::MAX_PHASE_TIME, f, "a duration in s")?;
+    }
+    count(
+        (p.settle_time + p.perturbation.duration) / p.timestep,
+        limits::MAX_STEPS_PER_ROLLOUT,
+        "params.timestep",
+        &format!(
+            "(settle_time {} s + perturbation.duration {} s) / timestep {} s",
+            p.settle_time, p.perturbation.duration, p.timestep
+        ),
+    )?;
+    if p.perturbation.kicks > limits::MAX_KICKS {
+        return Err(SceneError::new(
+            "params.perturbation.kicks",
+            format!(
+                "must be at most {}, got {}",
+                limits::MAX_KICKS,
+                p.perturbation.kicks
+            ),
+        ));
+    }
+    let (max_v, max_w) = limits::MAX_KICK;
+    in_range(
+        p.perturbation.linear,
+        0.0,
+        max_v,
+        "params.perturbation.linear",
+        "a speed change in m/s",
+    )?;
+    in_range(
+        p.perturbation.angular,
+        0.0,
+        max_w,
+        "params.perturbation.angular",
+        "a spin change in rad/s",
+    )?;
     positive(p.rest_linear, "params.rest_linear")?;
     positive(p.rest_angular, "params.rest_angular")?;
-    positive(p.rest_time, "params.rest_time")?;
     match &p.criterion {
         Criterion::PoseDrift {
             max_tilt_deg,
@@ -498,9 +618,14 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
         }
         Criterion::SpotsPaper { sigma } => positive(*sigma, "params.criterion.sigma")?,
     }
-    positive(p.placement.lift, "params.placement.lift")?;
-    positive(p.placement.gap, "params.placement.gap")?;
-    positive(p.placement.max_drop, "params.placement.max_drop")?;
+    for (v, f) in [
+        (p.placement.lift, "params.placement.lift"),
+        (p.placement.gap, "params.placement.gap"),
+        (p.placement.max_drop, "params.placement.max_drop"),
+    ] {
+        positive(v, f)?;
+        in_range(v, 0.0, limits::MAX_COORDINATE, f, "a distance in m")?;
+    }
     finite(p.beta, "params.beta")?;
     if !(0.0..=1.0).contains(&p.beta) {
         return Err(SceneError::new(
@@ -508,10 +633,24 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
             format!("must be in [0, 1], got {}", p.beta),
         ));
     }
-    positive(p.receptacle_radius, "params.receptacle_radius")?;
-    positive(p.kde_bandwidth, "params.kde_bandwidth")?;
-    if p.samples == 0 {
-        return Err(SceneError::new("params.samples", "must be at least 1"));
+    for (v, f) in [
+        (p.receptacle_radius, "params.receptacle_radius"),
+        (p.kde_bandwidth, "params.kde_bandwidth"),
+    ] {
+        positive(v, f)?;
+        in_range(v, 0.0, limits::MAX_RADIUS, f, "a radius in m")?;
+    }
+    if !(1..=limits::MAX_SAMPLES).contains(&p.samples) {
+        return Err(SceneError::new(
+            "params.samples",
+            format!("must be in [1, {}], got {}", limits::MAX_SAMPLES, p.samples),
+        ));
+    }
+    if p.modes > limits::MAX_SAMPLES {
+        return Err(SceneError::new(
+            "params.modes",
+            format!("must be at most {}, got {}", limits::MAX_SAMPLES, p.modes),
+        ));
     }
     if p.confirmations > crate::rollout::MAX_CONFIRMATIONS {
         return Err(SceneError::new(
@@ -524,17 +663,18 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
         ));
     }
     let m = &p.mujoco;
-    if m.iterations == 0 {
-        return Err(SceneError::new(
-            "params.mujoco.iterations",
-            "must be at least 1",
-        ));
-    }
-    if m.ls_iterations == 0 {
-        return Err(SceneError::new(
-            "params.mujoco.ls_iterations",
-            "must be at least 1",
-        ));
+    let max_it = limits::MAX_SOLVER_ITERATIONS;
+    for (v, lo, f) in [
+        (m.iterations, 1, "params.mujoco.iterations"),
+        (m.ls_iterations, 1, "params.mujoco.ls_iterations"),
+        (m.noslip_iterations, 0, "params.mujoco.noslip_iterations"),
+    ] {
+        if !(lo..=max_it).contains(&v) {
+            return Err(SceneError::new(
+                f,
+                format!("must be in [{lo}, {max_it}], got {v}"),
+            ));
+        }
     }
     non_negative(m.tolerance, "params.mujoco.tolerance")?;
     positive(m.impratio, "params.mujoco.impratio")?;
@@ -542,6 +682,58 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
         positive(tc, "params.mujoco.contact_time_constant")?;
     }
     Ok(())
+}
+
+/// A name: not empty, no control characters (a NUL cannot go into an MJCF file), at most
+/// 256 characters.
+fn name(n: &str, f: &str) -> Result<(), SceneError> {
+    if n.trim().is_empty() {
+        return Err(SceneError::new(f, "must not be empty"));
+    }
+    if let Some(c) = n.chars().find(|c| c.is_control()) {
+        return Err(SceneError::new(
+            f,
+            format!("{n:?} holds the control character {c:?}; names must be printable"),
+        ));
+    }
+    if n.chars().count() > 256 {
+        return Err(SceneError::new(
+            f,
+            format!("{n:?} is longer than 256 characters"),
+        ));
+    }
+    Ok(())
+}
+
+/// Attribute names must not be empty (the reasoner reads them as `name: value`).
+fn attribute_names(
+    attrs: &std::collections::BTreeMap<String, String>,
+    f: &str,
+) -> Result<(), SceneError> {
+    if attrs.keys().any(|k| k.trim().is_empty()) {
+        return Err(SceneError::new(f, "an attribute name is empty"));
+    }
+    Ok(())
+}
+
+/// A position: finite and within [`limits::MAX_COORDINATE`] of the origin on each axis.
+fn coordinates(v: &[f64], f: &str) -> Result<(), SceneError> {
+    let m = limits::MAX_COORDINATE;
+    for (k, x) in v.iter().enumerate() {
+        in_range(*x, -m, m, &format!("{f}[{k}]"), "a coordinate in m")?;
+    }
+    Ok(())
+}
+
+/// A size in metres: in [[`limits::MIN_SIZE`], [`limits::MAX_COORDINATE`]].
+fn size(v: f64, f: &str) -> Result<(), SceneError> {
+    in_range(
+        v,
+        limits::MIN_SIZE,
+        limits::MAX_COORDINATE,
+        f,
+        "a size in m",
+    )
 }
 
 fn finite(v: f64, f: &str) -> Result<(), SceneError> {
@@ -567,7 +759,10 @@ fn positive(v: f64, f: &str) -> Result<(), SceneError> {
     if v > 0.0 {
         Ok(())
     } else {
-        Err(SceneError::new(f, format!("must be positive, got {v}")))
+        Err(SceneError::new(
+            f,
+            format!("must be positive, got {}", limits::num(v)),
+        ))
     }
 }
 
@@ -576,6 +771,9 @@ fn non_negative(v: f64, f: &str) -> Result<(), SceneError> {
     if v >= 0.0 {
         Ok(())
     } else {
-        Err(SceneError::new(f, format!("must be >= 0, got {v}")))
+        Err(SceneError::new(
+            f,
+            format!("must be >= 0, got {}", limits::num(v)),
+        ))
     }
 }

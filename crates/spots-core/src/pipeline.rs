@@ -185,8 +185,21 @@ pub struct VerifyRun {
 /// Runs the whole query on the current rayon thread pool.
 ///
 /// # Errors
-/// [`SpotsError::Scene`] for bad input, [`SpotsError::Backend`] for physics failures.
+/// [`SpotsError::Scene`] for bad input (naming the scene file, when it came from one),
+/// [`SpotsError::Backend`] for physics failures.
 pub fn verify(
+    src: &SceneSource,
+    backend: &dyn PhysicsBackend,
+    opts: &VerifyOptions,
+    progress: &(dyn Fn(ProgressEvent) + Sync),
+) -> Result<VerifyRun, SpotsError> {
+    verify_inner(src, backend, opts, progress).map_err(|e| match (e, &src.file) {
+        (SpotsError::Scene(e), Some(f)) => SpotsError::Scene(e.in_file(f)),
+        (e, _) => e,
+    })
+}
+
+fn verify_inner(
     src: &SceneSource,
     backend: &dyn PhysicsBackend,
     opts: &VerifyOptions,
@@ -198,9 +211,21 @@ pub fn verify(
         params.seed = s;
     }
     if let Some(n) = opts.samples {
+        if !(1..=crate::limits::MAX_SAMPLES).contains(&n) {
+            return Err(crate::SceneError::new(
+                "samples",
+                format!("must be in [1, {}], got {n}", crate::limits::MAX_SAMPLES),
+            )
+            .into());
+        }
         params.samples = n;
     }
     if let Some(b) = opts.beta {
+        if !(0.0..=1.0).contains(&b) {
+            return Err(
+                crate::SceneError::new("beta", format!("must be in [0, 1], got {b}")).into(),
+            );
+        }
         params.beta = b;
     }
     if let Some(c) = &opts.criterion {
@@ -214,6 +239,7 @@ pub fn verify(
 
     // scene -> candidates
     let cands = candidates::generate(&scene, &src.scene.candidates)?;
+    recorded_poses_fit(cands.len(), &params)?;
     let placements: Vec<Placement> = cands
         .par_iter()
         .map(|c| candidates::place(&scene, c))
@@ -571,6 +597,23 @@ pub fn resample(
     Ok(result)
 }
 
+/// Every rollout keeps its pose trajectory (for the recording and the report): bound the
+/// whole query's, candidates × samples per rollout, by [`crate::limits::MAX_RECORDED_POSES`].
+fn recorded_poses_fit(candidates: usize, params: &crate::scene::Params) -> Result<(), SpotsError> {
+    let sched = rollout::Schedule::new(params.timestep, params);
+    let per = sched.settle_samples + sched.perturb_samples + 1;
+    crate::limits::count(
+        candidates as f64 * per as f64,
+        crate::limits::MAX_RECORDED_POSES,
+        "candidates",
+        &format!(
+            "{candidates} candidates × up to {per} recorded poses each (settle_time and \
+             perturbation.duration over sample_interval)"
+        ),
+    )?;
+    Ok(())
+}
+
 fn reason(
     src: &SceneSource,
     scene: &PreparedScene,
@@ -589,6 +632,39 @@ fn reason(
             "the reasoner needs receptacles: mark an object with `\"receptacle\": true` or give it `regions`",
         )
         .into());
+    }
+    if scene.target.label.trim().is_empty() {
+        return Err(crate::SceneError::new(
+            "target.label",
+            "is empty, but the reasoner needs it: say what the object is (e.g. \"dinner plate\"), \
+             or run without a reasoner",
+        )
+        .into());
+    }
+    for (info, _) in &recs {
+        if info.label.trim().is_empty() {
+            let field = src
+                .scene
+                .objects
+                .iter()
+                .enumerate()
+                .find_map(|(i, o)| {
+                    if o.name == info.name {
+                        return Some(format!("objects[{i}].label"));
+                    }
+                    let k = o.regions.iter().position(|r| r.name == info.name)?;
+                    Some(format!("objects[{i}].regions[{k}].label"))
+                })
+                .unwrap_or_else(|| "objects".to_owned());
+            return Err(crate::SceneError::new(
+                field,
+                format!(
+                    "receptacle {:?} has an empty label, but the reasoner needs one (e.g. \"dish rack\")",
+                    info.name
+                ),
+            )
+            .into());
+        }
     }
     let infos: Vec<_> = recs.iter().map(|(i, _)| i.clone()).collect();
     let target = ObjectInfo {

@@ -96,11 +96,13 @@ pub fn receptacles(
     scene: &Scene,
     prepared: &PreparedScene,
 ) -> Vec<(ReceptacleInfo, Reasonableness)> {
-    // Every environment body's world AABB, to find contents.
+    // Every labelled environment body's world AABB, to find contents (an object without a
+    // label says nothing about what belongs where).
     let bodies: Vec<(&str, ObjectInfo, parry3d::bounding_volume::Aabb)> = prepared
         .fixed
         .iter()
         .chain(&prepared.loose)
+        .filter(|b| !b.label.trim().is_empty())
         .map(|b| {
             let shape = parry_compound(&b.parts);
             (

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use spots_reason::scene::ReasonerKind;
-use spots_reason::{EmbeddedReasoner, FallbackReasoner, LlmReasoner, Ranking, Reasoner};
+use spots_reason::{LlmOptions, Ranking, Reasoner};
 
 use crate::errors::{Failure, detached};
 
@@ -27,39 +27,43 @@ pub fn parse_kind(name: &str) -> Result<ReasonerKind, Failure> {
     })
 }
 
-fn reasoner_for(name: &str) -> Result<Box<dyn Reasoner>, Failure> {
-    Ok(match parse_kind(name)? {
-        ReasonerKind::Embedded => Box::new(EmbeddedReasoner::new()?),
-        ReasonerKind::Llm { strict } => Box::new(
-            FallbackReasoner::new(
-                Box::new(LlmReasoner::from_env()?),
-                Box::new(EmbeddedReasoner::new()?),
-            )
-            .strict(strict),
-        ),
-        ReasonerKind::None => {
-            return Err(Failure::input(
-                "reasoner",
-                "\"none\" ranks nothing; use \"embedded\" or \"llm\"",
-            ));
-        }
+/// The LLM limits of `llm_timeout=` and `llm_budget=` (seconds), naming the argument on
+/// error.
+///
+/// # Errors
+/// A value that is not above 0 and at most 3600 seconds.
+pub fn llm_options((timeout, budget): (Option<f64>, Option<f64>)) -> Result<LlmOptions, Failure> {
+    LlmOptions::from_secs(timeout, budget)
+        .map_err(|(which, why)| Failure::input(["llm_timeout", "llm_budget"][which.min(1)], why))
+}
+
+fn reasoner_for(name: &str, llm: &LlmOptions) -> Result<Box<dyn Reasoner>, Failure> {
+    let kind = parse_kind(name)?;
+    spots_reason::scene::reasoner(kind, llm)?.ok_or_else(|| {
+        Failure::input(
+            "reasoner",
+            "\"none\" ranks nothing; use \"embedded\" or \"llm\"",
+        )
     })
 }
 
 /// Ranks every query of a query file's text (one query or an array of them), in order.
 /// `origin` names the source in errors.
 #[pyfunction]
-#[pyo3(signature = (text, *, origin, reasoner="embedded"))]
+#[pyo3(signature = (text, *, origin, reasoner="embedded", llm_timeout=None, llm_budget=None))]
 pub fn reason_json(
     py: Python<'_>,
     text: String,
     origin: PathBuf,
     reasoner: &str,
+    llm_timeout: Option<f64>,
+    llm_budget: Option<f64>,
 ) -> PyResult<Vec<Py<PyAny>>> {
     let name = reasoner.to_owned();
+    let llm = llm_options((llm_timeout, llm_budget)).map_err(|e| e.into_pyerr(py))?;
     let rankings: Vec<Ranking> = detached(py, move || {
         let queries = spots_reason::parse_queries(&text, &origin)?;
-        let r = reasoner_for(&name)?;
+        let r = reasoner_for(&name, &llm)?;
         queries
             .iter()
             .map(|q| r.rank(q).map_err(Failure::from))

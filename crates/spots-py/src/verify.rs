@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use spots_core::load::{SceneSource, from_scene, load_scene, parse_scene};
 use spots_core::pipeline::{ProgressEvent, VerifyOptions};
-use spots_reason::scene::{ReasonerKind, chooser};
+use spots_reason::LlmOptions;
+use spots_reason::scene::{ReasonerKind, chooser_with};
 
 use crate::errors::{Failure, detached};
 use crate::result::VerifyResult;
@@ -15,6 +16,8 @@ struct Call {
     backend: Box<dyn spots_core::physics::PhysicsBackend>,
     /// `None`: embedded when the scene declares receptacles, else none (as the CLI).
     reasoner: Option<ReasonerKind>,
+    /// `llm_timeout=` and `llm_budget=`, for the LLM reasoner.
+    llm: LlmOptions,
     threads: Option<usize>,
     opts: VerifyOptions,
     /// Write an MCAP recording of the run here (as `spots-cli verify --record`).
@@ -22,6 +25,7 @@ struct Call {
 }
 
 impl Call {
+    #[allow(clippy::too_many_arguments)]
     fn new(
         backend: &str,
         reasoner: Option<&str>,
@@ -30,6 +34,7 @@ impl Call {
         samples: Option<usize>,
         instruction: Option<String>,
         record: Option<PathBuf>,
+        llm: (Option<f64>, Option<f64>),
     ) -> Result<Self, Failure> {
         if threads == Some(0) {
             return Err(Failure::input(
@@ -53,6 +58,7 @@ impl Call {
         Ok(Self {
             backend: backend_box,
             reasoner: kind,
+            llm: crate::reason::llm_options(llm)?,
             threads,
             opts: VerifyOptions {
                 seed,
@@ -73,7 +79,7 @@ impl Call {
         let kind = self
             .reasoner
             .unwrap_or_else(|| spots_reason::scene::default_kind(&src.scene));
-        self.opts.chooser = chooser(kind)?;
+        self.opts.chooser = chooser_with(kind, &self.llm)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(self.threads.unwrap_or(0))
             .build()
@@ -96,7 +102,7 @@ impl Call {
 
 /// Runs a query on a scene file (format v1). Errors name the file and the field.
 #[pyfunction]
-#[pyo3(signature = (path, *, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None))]
+#[pyo3(signature = (path, *, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_file(
     py: Python<'_>,
@@ -108,6 +114,8 @@ pub fn verify_file(
     samples: Option<usize>,
     instruction: Option<String>,
     record: Option<PathBuf>,
+    llm_timeout: Option<f64>,
+    llm_budget: Option<f64>,
 ) -> PyResult<VerifyResult> {
     let call = Call::new(
         backend,
@@ -117,6 +125,7 @@ pub fn verify_file(
         samples,
         instruction,
         record,
+        (llm_timeout, llm_budget),
     )
     .map_err(|e| e.into_pyerr(py))?;
     let result = detached(py, move || {
@@ -128,7 +137,7 @@ pub fn verify_file(
 /// Runs a query on a scene given as JSON text; relative mesh and URDF paths resolve
 /// against `base_dir`.
 #[pyfunction]
-#[pyo3(signature = (text, *, base_dir, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None))]
+#[pyo3(signature = (text, *, base_dir, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_json(
     py: Python<'_>,
@@ -141,6 +150,8 @@ pub fn verify_json(
     samples: Option<usize>,
     instruction: Option<String>,
     record: Option<PathBuf>,
+    llm_timeout: Option<f64>,
+    llm_budget: Option<f64>,
 ) -> PyResult<VerifyResult> {
     let call = Call::new(
         backend,
@@ -150,6 +161,7 @@ pub fn verify_json(
         samples,
         instruction,
         record,
+        (llm_timeout, llm_budget),
     )
     .map_err(|e| e.into_pyerr(py))?;
     let result = detached(py, move || {

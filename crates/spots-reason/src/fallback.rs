@@ -35,6 +35,28 @@ impl FallbackReasoner {
         }
     }
 
+    /// A fallback whose primary could not even be built (no `SPOTS_LLM_MODEL`, say): every
+    /// query is answered by `fallback`, with the same warning as any other failure of the
+    /// primary, naming `primary_name` and `error`. A strict caller returns `error` instead of
+    /// building this.
+    pub fn unavailable(
+        primary_name: impl Into<String>,
+        error: &ReasonError,
+        fallback: Box<dyn Reasoner>,
+    ) -> Self {
+        let message = match error {
+            ReasonError::LlmConfig(m) => m.clone(),
+            other => other.to_string(),
+        };
+        Self::new(
+            Box::new(Unavailable {
+                name: primary_name.into(),
+                message,
+            }),
+            fallback,
+        )
+    }
+
     /// When `strict`, a failure of the primary is returned instead of falling back.
     #[must_use]
     pub fn strict(mut self, strict: bool) -> Self {
@@ -66,5 +88,22 @@ impl Reasoner for FallbackReasoner {
                 Ok(r)
             }
         }
+    }
+}
+
+/// A reasoner that could not be configured: every query fails with the reason.
+struct Unavailable {
+    name: String,
+    message: String,
+}
+
+impl Reasoner for Unavailable {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn rank(&self, query: &ReasonQuery) -> Result<Ranking, ReasonError> {
+        query.validate()?;
+        Err(ReasonError::LlmConfig(self.message.clone()))
     }
 }

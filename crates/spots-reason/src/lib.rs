@@ -46,7 +46,10 @@ pub use housekeep::{
     HousekeepOptions, HousekeepReport, RELEVANT_VOTES, RoomScore, average_precision, housekeep_map,
     housekeep_map_with, housekeep_query,
 };
-pub use llm::{DEFAULT_BASE_URL, LlmConfig, LlmReasoner, build_prompt, parse_reply};
+pub use llm::{
+    BUDGET_ENV, DEFAULT_BASE_URL, LlmConfig, LlmOptions, LlmReasoner, MAX_LLM_SECONDS,
+    MAX_REPLY_BYTES, TIMEOUT_ENV, build_prompt, parse_reply,
+};
 pub use query::{
     ObjectDesc, QueryFile, ReasonQuery, Receptacle, load_queries, parse_queries, query_file_schema,
 };

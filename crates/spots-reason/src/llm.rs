@@ -1,10 +1,15 @@
 //! The LLM reasoner: chat completions against any OpenAI-compatible endpoint (OpenAI,
 //! Ollama, vLLM, llama.cpp's server), with structured output, tolerant parsing, name
 //! checking, retries and a time budget.
+//!
+//! Everything that comes from the endpoint enters through [`LlmReasoner::receive`] (the
+//! body, read chunk by chunk up to [`MAX_REPLY_BYTES`]), and each layer of it is decoded in
+//! one place (the envelope in `completion_from`, the model's JSON in `parse`); the API key
+//! is removed right there, so no warning, error, ranking field or recording can echo it.
 
 use std::collections::HashSet;
 use std::fmt::Write as _;
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
 
 use serde_json::{Value, json};
 
@@ -13,6 +18,28 @@ use crate::{RankedReceptacle, Ranking, ReasonError, ReasonQuery, Reasoner, Token
 
 /// Default endpoint when `OPENAI_BASE_URL` is not set.
 pub const DEFAULT_BASE_URL: &str = "https://api.openai.com/v1";
+
+/// The most bytes read of one reply body (1 MiB). A successful reply past it is rejected
+/// ([`ReasonError::LlmReply`]) without being parsed; an error reply is cut there. The body is
+/// read chunk by chunk, so a larger one is never held in memory.
+pub const MAX_REPLY_BYTES: usize = 1 << 20;
+
+/// The longest request timeout or total budget accepted, in seconds (one hour).
+pub const MAX_LLM_SECONDS: f64 = 3600.0;
+
+/// Environment variable of the per-request timeout in seconds ([`LlmConfig::request_timeout`]).
+pub const TIMEOUT_ENV: &str = "SPOTS_LLM_TIMEOUT";
+
+/// Environment variable of the total budget per query in seconds ([`LlmConfig::total_budget`]).
+pub const BUDGET_ENV: &str = "SPOTS_LLM_BUDGET";
+
+/// How many `{`/`[` positions of a reply are tried as the start of its JSON; bounds the
+/// parsing work on a reply full of brackets.
+const MAX_JSON_STARTS: usize = 64;
+
+/// Longest wait a `Retry-After` header is taken at (longer ones saturate here; any of them
+/// is past every budget).
+const MAX_RETRY_AFTER_S: f64 = 1e9;
 
 const SYSTEM_PROMPT: &str = "You help a robot put an object away. Rank every receptacle by how \
 well the object fits there, best first, following the instruction if any. Reply with JSON \
@@ -90,11 +117,45 @@ impl LlmConfig {
         self
     }
 
-    /// Reads `OPENAI_BASE_URL` (default [`DEFAULT_BASE_URL`]), `OPENAI_API_KEY` (optional)
-    /// and `SPOTS_LLM_MODEL` (required); the rest are the defaults of [`LlmConfig::new`].
+    /// Sets the limit for one HTTP request (builder style). [`LlmReasoner::new`] refuses a
+    /// zero one or one past [`MAX_LLM_SECONDS`].
+    #[must_use]
+    pub fn with_request_timeout(mut self, timeout: Duration) -> Self {
+        self.request_timeout = timeout;
+        self
+    }
+
+    /// Sets the limit for everything one query does (builder style). [`LlmReasoner::new`]
+    /// refuses a zero one or one past [`MAX_LLM_SECONDS`].
+    #[must_use]
+    pub fn with_total_budget(mut self, budget: Duration) -> Self {
+        self.total_budget = budget;
+        self
+    }
+
+    /// Checks a number of seconds given for a timeout or a budget: finite, above zero and
+    /// at most [`MAX_LLM_SECONDS`].
     ///
     /// # Errors
-    /// [`ReasonError::LlmConfig`] when `SPOTS_LLM_MODEL` is unset or empty.
+    /// What is wrong with it, for the caller to prefix with the option's name.
+    pub fn checked_seconds(secs: f64) -> Result<Duration, String> {
+        if secs.is_finite() && secs > 0.0 && secs <= MAX_LLM_SECONDS {
+            Duration::try_from_secs_f64(secs).map_err(|e| e.to_string())
+        } else {
+            Err(format!(
+                "expected a number of seconds above 0 and at most {MAX_LLM_SECONDS}, got {secs}"
+            ))
+        }
+    }
+
+    /// Reads `OPENAI_BASE_URL` (default [`DEFAULT_BASE_URL`]), `OPENAI_API_KEY` (optional),
+    /// `SPOTS_LLM_MODEL` (required), `SPOTS_LLM_TIMEOUT` and `SPOTS_LLM_BUDGET` (optional,
+    /// seconds, see [`LlmConfig::checked_seconds`]); the rest are the defaults of
+    /// [`LlmConfig::new`]. A variable set to blanks counts as unset.
+    ///
+    /// # Errors
+    /// [`ReasonError::LlmConfig`], naming the variable, when `SPOTS_LLM_MODEL` is unset or
+    /// empty, or `SPOTS_LLM_TIMEOUT` or `SPOTS_LLM_BUDGET` is not a valid number of seconds.
     pub fn from_env() -> Result<Self, ReasonError> {
         let get = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
         let model = get("SPOTS_LLM_MODEL").ok_or_else(|| {
@@ -107,7 +168,48 @@ impl LlmConfig {
         if let Some(key) = get("OPENAI_API_KEY") {
             config = config.with_api_key(key);
         }
+        let seconds = |var: &str| -> Result<Option<Duration>, ReasonError> {
+            let Some(text) = get(var) else {
+                return Ok(None);
+            };
+            text.trim()
+                .parse::<f64>()
+                .map_err(|_| {
+                    format!(
+                        "expected a number of seconds above 0 and at most {MAX_LLM_SECONDS}, \
+                         got {}",
+                        excerpt_n(text.trim(), 100)
+                    )
+                })
+                .and_then(Self::checked_seconds)
+                .map(Some)
+                .map_err(|why| ReasonError::LlmConfig(format!("{var}: {why}")))
+        };
+        if let Some(t) = seconds(TIMEOUT_ENV)? {
+            config.request_timeout = t;
+        }
+        if let Some(b) = seconds(BUDGET_ENV)? {
+            config.total_budget = b;
+        }
         Ok(config)
+    }
+
+    /// Checks the limits that [`LlmReasoner::new`] relies on.
+    fn validate(&self) -> Result<(), ReasonError> {
+        for (what, d) in [
+            ("request_timeout", self.request_timeout),
+            ("total_budget", self.total_budget),
+        ] {
+            Self::checked_seconds(d.as_secs_f64())
+                .map_err(|why| ReasonError::LlmConfig(format!("{what}: {why}")))?;
+        }
+        if !self.temperature.is_finite() {
+            return Err(ReasonError::LlmConfig(format!(
+                "temperature: expected a finite number, got {}",
+                self.temperature
+            )));
+        }
+        Ok(())
     }
 
     fn endpoint(&self) -> String {
@@ -121,6 +223,67 @@ impl LlmConfig {
             _ => text.to_owned(),
         }
     }
+}
+
+/// Overrides of an [`LlmConfig`] read from the environment: what `--llm-timeout` and
+/// `--llm-budget` (CLI) or `llm_timeout=` and `llm_budget=` (Python) set. `None` keeps the
+/// environment's value or the default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LlmOptions {
+    /// Overrides [`LlmConfig::request_timeout`].
+    pub request_timeout: Option<Duration>,
+    /// Overrides [`LlmConfig::total_budget`].
+    pub total_budget: Option<Duration>,
+}
+
+impl LlmOptions {
+    /// Options from seconds, each checked with [`LlmConfig::checked_seconds`].
+    ///
+    /// # Errors
+    /// `(which, why)`: `which` is 0 for the timeout and 1 for the budget, for the caller to
+    /// name its own option.
+    pub fn from_secs(timeout: Option<f64>, budget: Option<f64>) -> Result<Self, (usize, String)> {
+        let check = |i: usize, v: Option<f64>| {
+            v.map(LlmConfig::checked_seconds)
+                .transpose()
+                .map_err(|why| (i, why))
+        };
+        Ok(Self {
+            request_timeout: check(0, timeout)?,
+            total_budget: check(1, budget)?,
+        })
+    }
+
+    /// `config` with these overrides applied.
+    #[must_use]
+    pub fn apply(&self, mut config: LlmConfig) -> LlmConfig {
+        if let Some(t) = self.request_timeout {
+            config.request_timeout = t;
+        }
+        if let Some(b) = self.total_budget {
+            config.total_budget = b;
+        }
+        config
+    }
+}
+
+/// How long a `Retry-After` value asks to wait: delta-seconds (an integer, or a decimal as
+/// some servers send) or an HTTP date (then the time from `now` until it, zero when past).
+/// `None` for anything else (negative, NaN, infinite or garbage), which leaves the usual
+/// back-off. Huge waits saturate at 10⁹ s; the caller compares the wait with what is left of
+/// the budget, so nothing here can overflow or panic.
+fn parse_retry_after(value: &str, now: SystemTime) -> Option<Duration> {
+    let v = value.trim();
+    if v.is_empty() || v.len() > 64 {
+        return None;
+    }
+    if let Ok(secs) = v.parse::<f64>() {
+        return (secs.is_finite() && secs >= 0.0)
+            .then(|| Duration::try_from_secs_f64(secs.min(MAX_RETRY_AFTER_S)).ok())
+            .flatten();
+    }
+    let when = httpdate::parse_http_date(v).ok()?;
+    Some(when.duration_since(now).unwrap_or(Duration::ZERO))
 }
 
 /// Builds the prompt's user message for a query: the target, the instruction and one line per
@@ -214,12 +377,16 @@ fn extract_json(text: &str) -> Option<Value> {
             return Some(v);
         }
     }
-    for (i, c) in t.char_indices() {
-        if c == '{' || c == '[' {
-            let mut stream = serde_json::Deserializer::from_str(&t[i..]).into_iter::<Value>();
-            if let Some(Ok(v)) = stream.next() {
-                return Some(v);
-            }
+    // Each try parses at most to the end of the text (and nests at most 128 deep, serde_json's
+    // limit), so a bounded number of tries bounds the work.
+    for (i, _) in t
+        .char_indices()
+        .filter(|&(_, c)| c == '{' || c == '[')
+        .take(MAX_JSON_STARTS)
+    {
+        let mut stream = serde_json::Deserializer::from_str(&t[i..]).into_iter::<Value>();
+        if let Some(Ok(v)) = stream.next() {
+            return Some(v);
         }
     }
     None
@@ -292,12 +459,31 @@ fn parse_entries(text: &str) -> Result<Vec<ReplyEntry>, ReasonError> {
 }
 
 fn excerpt(text: &str) -> String {
-    let t: String = text.chars().take(200).collect();
+    excerpt_n(text, 200)
+}
+
+/// `text` quoted, cut to `n` characters.
+fn excerpt_n(text: &str, n: usize) -> String {
+    let t: String = text.chars().take(n).collect();
     if t.len() < text.len() {
         format!("{t:?}…")
     } else {
         format!("{t:?}")
     }
+}
+
+/// Names quoted and cut, at most five of them: for messages about a model's names.
+fn name_list(names: &[String]) -> String {
+    let mut s = names
+        .iter()
+        .take(5)
+        .map(|u| excerpt_n(u, 100))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > 5 {
+        let _ = write!(s, " and {} more", names.len() - 5);
+    }
+    s
 }
 
 /// Turns parsed entries into a ranking of every receptacle, or names the unknown ones.
@@ -318,13 +504,14 @@ fn to_ranked(
     let n = entries.len() as f64;
     let all_scored = entries.iter().all(|e| e.score.is_some());
     let mut seen = HashSet::new();
+    let mut twice = Vec::new();
     let mut ranked = Vec::with_capacity(query.receptacles.len());
     for (i, e) in entries.iter().enumerate() {
         let name = e.name.trim();
         if !seen.insert(name.to_owned()) {
-            warnings.push(format!(
-                "the model named {name:?} twice; the first place counts"
-            ));
+            if !twice.iter().any(|t| t == name) {
+                twice.push(name.to_owned());
+            }
             continue;
         }
         // The model's scores when it gave them all, else scores from its order.
@@ -337,6 +524,12 @@ fn to_ranked(
             score,
             rationale: e.reason.clone(),
         });
+    }
+    if !twice.is_empty() {
+        warnings.push(format!(
+            "the model named {} more than once; the first place counts",
+            name_list(&twice)
+        ));
     }
     let floor = ranked.iter().map(|r| r.score).fold(f64::INFINITY, f64::min);
     let floor = if floor.is_finite() { floor } else { 0.0 };
@@ -390,6 +583,7 @@ impl LlmReasoner {
         if config.model.trim().is_empty() {
             return Err(ReasonError::LlmConfig("the model name is empty".into()));
         }
+        config.validate()?;
         let base = config.base_url.trim();
         if !(base.starts_with("http://") || base.starts_with("https://")) {
             return Err(ReasonError::LlmConfig(format!(
@@ -478,7 +672,7 @@ impl LlmReasoner {
                 )
                 .await?;
             tokens += completion.usage;
-            let problem = match parse_entries(&completion.content) {
+            let problem = match self.parse(&completion.content) {
                 Ok(entries) => match to_ranked(query, &entries, &mut warnings) {
                     Ok(ranked) => {
                         let mut ranking = Ranking::new(self.name.clone(), ranked);
@@ -495,11 +689,7 @@ impl LlmReasoner {
                     }
                     Err(unknown) => format!(
                         "it named {} which {} not among the receptacles",
-                        unknown
-                            .iter()
-                            .map(|u| format!("{u:?}"))
-                            .collect::<Vec<_>>()
-                            .join(", "),
+                        name_list(&unknown),
                         if unknown.len() == 1 { "is" } else { "are" }
                     ),
                 },
@@ -559,15 +749,12 @@ impl LlmReasoner {
                     let status = resp.status();
                     let retry_after = resp
                         .headers()
-                        .get("retry-after")
+                        .get(reqwest::header::RETRY_AFTER)
                         .and_then(|v| v.to_str().ok())
-                        .and_then(|v| v.trim().parse::<f64>().ok())
-                        .filter(|s| s.is_finite() && *s >= 0.0)
-                        .map(Duration::from_secs_f64);
-                    let text = match resp.text().await {
-                        Ok(t) => t,
-                        Err(e) => {
-                            let msg = self.describe(&e);
+                        .and_then(|v| parse_retry_after(v, SystemTime::now()));
+                    let (text, complete) = match self.receive(resp).await {
+                        Ok(body) => body,
+                        Err(msg) => {
                             failures += 1;
                             self.back_off(failures, None, deadline, attempts, &msg)
                                 .await?;
@@ -575,9 +762,15 @@ impl LlmReasoner {
                         }
                     };
                     if status.is_success() {
+                        if !complete {
+                            return Err(ReasonError::LlmReply(format!(
+                                "the endpoint's answer is larger than the cap of \
+                                 {MAX_REPLY_BYTES} bytes; not parsed"
+                            )));
+                        }
                         return self.completion_from(&text);
                     }
-                    let msg = format!("HTTP {status}: {}", self.config.redact(&excerpt(&text)));
+                    let msg = format!("HTTP {status}: {}", excerpt(&text));
                     if status.as_u16() == 400 && *structured {
                         // Endpoints without json_schema support reject the request; ask
                         // again without it and parse the reply tolerantly.
@@ -631,13 +824,71 @@ impl LlmReasoner {
                 message: msg.to_owned(),
             });
         }
-        let exp = self.config.backoff.mul_f64(2f64.powi(failures as i32 - 1));
-        let delay = retry_after.unwrap_or_else(|| exp.mul_f64(0.5 + jitter()));
-        if Instant::now() + delay >= deadline {
-            return Err(self.budget_error(&format!("retrying after {msg}")));
+        // In f64 seconds, so no back-off or retry count can overflow a Duration.
+        let doublings = failures.saturating_sub(1).min(40) as i32;
+        let exp = self.config.backoff.as_secs_f64() * 2f64.powi(doublings) * (0.5 + jitter());
+        let delay = retry_after.unwrap_or_else(|| {
+            Duration::try_from_secs_f64(exp.min(MAX_RETRY_AFTER_S)).unwrap_or(Duration::ZERO)
+        });
+        let left = deadline.saturating_duration_since(Instant::now());
+        if delay >= left {
+            let asked = if retry_after.is_some() {
+                format!(
+                    "the endpoint asked (Retry-After) for a wait of {:.1} s, more than the \
+                     {:.1} s left",
+                    delay.as_secs_f64(),
+                    left.as_secs_f64()
+                )
+            } else {
+                format!("{:.1} s left", left.as_secs_f64())
+            };
+            return Err(self.budget_error(&format!("retrying after {msg}: {asked}")));
         }
         tokio::time::sleep(delay).await;
         Ok(())
+    }
+
+    /// Reads a reply body, chunk by chunk, up to [`MAX_REPLY_BYTES`]; this is where every
+    /// byte from the endpoint enters, and where the API key is removed from it. Returns the
+    /// text (lossy UTF-8, redacted) and whether it is all of the body (`false`: cut at the
+    /// cap, the rest unread).
+    ///
+    /// # Errors
+    /// The transport failure, described and redacted.
+    async fn receive(&self, mut resp: reqwest::Response) -> Result<(String, bool), String> {
+        let cap = MAX_REPLY_BYTES;
+        let announced = resp.content_length().unwrap_or(0);
+        let mut buf: Vec<u8> = Vec::new();
+        let mut complete = usize::try_from(announced).is_ok_and(|n| n <= cap);
+        if complete {
+            loop {
+                match resp.chunk().await {
+                    Ok(Some(chunk)) => {
+                        let room = cap - buf.len();
+                        if chunk.len() > room {
+                            buf.extend_from_slice(&chunk[..room]);
+                            complete = false;
+                            break;
+                        }
+                        buf.extend_from_slice(&chunk);
+                    }
+                    Ok(None) => break,
+                    Err(e) => return Err(self.describe(&e)),
+                }
+            }
+        }
+        Ok((self.config.redact(&String::from_utf8_lossy(&buf)), complete))
+    }
+
+    /// [`parse_entries`] on the model's text, with the key removed from the names and reasons
+    /// it decodes (JSON escapes could spell it out where the raw text did not).
+    fn parse(&self, content: &str) -> Result<Vec<ReplyEntry>, ReasonError> {
+        let mut entries = parse_entries(content)?;
+        for e in &mut entries {
+            e.name = self.config.redact(&e.name);
+            e.reason = self.config.redact(&e.reason);
+        }
+        Ok(entries)
     }
 
     fn budget_error(&self, message: &str) -> ReasonError {
@@ -658,11 +909,13 @@ impl LlmReasoner {
         self.config.redact(&msg)
     }
 
+    /// The completion in a (redacted) successful answer; the content is redacted again once
+    /// decoded, since JSON escapes could spell out the key.
     fn completion_from(&self, text: &str) -> Result<Completion, ReasonError> {
         let v: Value = serde_json::from_str(text).map_err(|e| {
             ReasonError::LlmReply(format!(
                 "the endpoint's answer is not JSON ({e}): {}",
-                self.config.redact(&excerpt(text))
+                excerpt(text)
             ))
         })?;
         let content = v
@@ -671,12 +924,12 @@ impl LlmReasoner {
             .ok_or_else(|| {
                 ReasonError::LlmReply(format!(
                     "no choices[0].message.content in the answer: {}",
-                    self.config.redact(&excerpt(text))
+                    excerpt(text)
                 ))
             })?;
         let count = |k: &str| v.pointer(k).and_then(Value::as_u64).unwrap_or(0);
         Ok(Completion {
-            content: content.to_owned(),
+            content: self.config.redact(content),
             usage: TokenUsage {
                 prompt: count("/usage/prompt_tokens"),
                 completion: count("/usage/completion_tokens"),
@@ -812,6 +1065,150 @@ mod tests {
         assert!(!format!("{c:?}").contains("sk-secret-123"));
         assert!(format!("{c:?}").contains("<redacted>"));
         assert_eq!(c.redact("echo sk-secret-123!"), "echo <redacted>!");
+    }
+
+    #[test]
+    fn retry_after_is_parsed_without_panicking() {
+        let now = SystemTime::UNIX_EPOCH + Duration::from_secs(1_700_000_000);
+        let p = |v: &str| parse_retry_after(v, now);
+        assert_eq!(p("5"), Some(Duration::from_secs(5)));
+        assert_eq!(p(" 0.25 "), Some(Duration::from_millis(250)));
+        assert_eq!(p("0"), Some(Duration::ZERO));
+        // Huge waits saturate instead of panicking in Duration::from_secs_f64.
+        let max = Duration::from_secs_f64(MAX_RETRY_AFTER_S);
+        for huge in [
+            "1e18",
+            "1e20",
+            "1e308",
+            "99999999999999999999999999999",
+            "18446744073709551616",
+        ] {
+            assert_eq!(p(huge), Some(max), "{huge}");
+        }
+        for bad in [
+            "-1", "-1e20", "NaN", "nan", "inf", "-inf", "", "soon", "1s", "0x10", "1e", "--",
+        ] {
+            assert_eq!(p(bad), None, "{bad:?}");
+        }
+        assert_eq!(p(&"9".repeat(10_000)), None, "overlong values are ignored");
+        // HTTP dates: the time until then, zero when past.
+        let later = httpdate::fmt_http_date(now + Duration::from_secs(120));
+        assert_eq!(p(&later), Some(Duration::from_secs(120)));
+        assert_eq!(p("Sun, 06 Nov 1994 08:49:37 GMT"), Some(Duration::ZERO));
+        assert_eq!(p("Sunday, 06-Nov-94 08:49:37 GMT"), Some(Duration::ZERO));
+        assert_eq!(p("Sun Nov  6 08:49:37 1994"), Some(Duration::ZERO));
+        assert!(
+            p("Fri, 31 Dec 9999 23:59:59 GMT").is_some_and(|d| d > Duration::from_secs(1 << 30))
+        );
+        assert_eq!(p("Fri, 32 Dec 9999 23:59:59 GMT"), None);
+    }
+
+    #[test]
+    fn a_reply_of_brackets_is_parsed_in_bounded_time() {
+        for text in [
+            "[".repeat(MAX_REPLY_BYTES),
+            "{".repeat(MAX_REPLY_BYTES),
+            "a [".repeat(MAX_REPLY_BYTES / 3),
+            format!("[{}", "\"[1,".repeat(MAX_REPLY_BYTES / 4)),
+        ] {
+            let start = Instant::now();
+            let r = parse_reply(&text);
+            assert!(matches!(r, Err(ReasonError::LlmReply(_))));
+            assert!(
+                r.err().is_some_and(|e| e.to_string().len() < 400),
+                "the message quotes an excerpt only"
+            );
+            // Unbounded, this took minutes; bounded it is milliseconds (seconds unoptimised).
+            assert!(
+                start.elapsed() < Duration::from_secs(10),
+                "{:?}",
+                start.elapsed()
+            );
+        }
+    }
+
+    #[test]
+    fn many_unknown_or_repeated_names_make_short_messages() {
+        let q = query();
+        let names: Vec<String> = (0..10_000).map(|i| format!("nope{i}")).collect();
+        let list = name_list(&names);
+        assert!(
+            list.contains("\"nope4\"") && list.contains("9995 more"),
+            "{list}"
+        );
+        assert!(!list.contains("nope5\""));
+        let long = "x".repeat(1 << 16);
+        assert!(name_list(&[long]).len() < 120);
+        let mut warnings = Vec::new();
+        let reply = serde_json::to_string(&vec!["desk"; 5000]).unwrap_or_default();
+        let entries = parse_entries(&reply).unwrap_or_default();
+        assert!(to_ranked(&q, &entries, &mut warnings).is_ok());
+        assert_eq!(warnings.len(), 2, "{warnings:?}");
+        assert!(
+            warnings[0].contains("\"desk\" more than once"),
+            "{warnings:?}"
+        );
+    }
+
+    #[test]
+    fn seconds_are_checked() {
+        assert_eq!(
+            LlmConfig::checked_seconds(2.5),
+            Ok(Duration::from_millis(2500))
+        );
+        assert_eq!(
+            LlmConfig::checked_seconds(MAX_LLM_SECONDS),
+            Ok(Duration::from_secs(3600))
+        );
+        for bad in [
+            0.0,
+            -1.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            3600.5,
+            1e20,
+        ] {
+            let e = LlmConfig::checked_seconds(bad).expect_err("refused");
+            assert!(e.contains("at most 3600"), "{e}");
+        }
+        let o = LlmOptions::from_secs(Some(1.0), None).unwrap_or_default();
+        assert_eq!(o.request_timeout, Some(Duration::from_secs(1)));
+        assert_eq!(o.total_budget, None);
+        assert_eq!(
+            LlmOptions::from_secs(Some(1.0), Some(-2.0))
+                .err()
+                .map(|e| e.0),
+            Some(1)
+        );
+        assert_eq!(
+            LlmOptions::from_secs(Some(f64::NAN), None)
+                .err()
+                .map(|e| e.0),
+            Some(0)
+        );
+        let c = o.apply(LlmConfig::new("http://127.0.0.1:1/v1", "m"));
+        assert_eq!(c.request_timeout, Duration::from_secs(1));
+        assert_eq!(c.total_budget, Duration::from_secs(90));
+    }
+
+    #[test]
+    fn reasoner_refuses_limits_out_of_range() {
+        let base = || LlmConfig::new("http://127.0.0.1:1/v1", "m");
+        assert!(LlmReasoner::new(base().with_request_timeout(Duration::from_secs(5))).is_ok());
+        for c in [
+            base().with_request_timeout(Duration::ZERO),
+            base().with_total_budget(Duration::ZERO),
+            base().with_total_budget(Duration::MAX),
+            base().with_request_timeout(Duration::from_secs(100_000)),
+        ] {
+            let e = LlmReasoner::new(c).expect_err("refused");
+            assert!(matches!(e, ReasonError::LlmConfig(_)), "{e}");
+        }
+        let mut c = base();
+        c.temperature = f64::NAN;
+        assert!(LlmReasoner::new(c).is_err());
     }
 
     #[test]

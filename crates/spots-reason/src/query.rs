@@ -190,37 +190,35 @@ impl QueryFile {
 
 /// Parses a query file's text (one query or an array) and validates every query.
 ///
+/// The text is parsed straight into the query types, as strictly as a scene file:
+/// duplicate keys, non-string variant tags and arrays where an object belongs are refused.
+///
 /// # Errors
-/// [`ReasonError::Json`] with line and column when the text is not a query or an array of
-/// them; [`ReasonError::InvalidQuery`] (path prefixed with `[i].` for arrays) when one fails
-/// [`ReasonQuery::validate`].
+/// [`ReasonError::Json`], naming `origin`, the field path (prefixed with `[i].` for arrays),
+/// and the line and column, when the text is not a query or an array of them, or when a
+/// query fails [`ReasonQuery::validate`].
 pub fn parse_queries(text: &str, origin: &Path) -> Result<Vec<ReasonQuery>, ReasonError> {
-    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| ReasonError::Json {
+    let json = |field: String, message: String| ReasonError::Json {
         path: origin.to_path_buf(),
-        message: e.to_string(),
-    })?;
+        message: format!("{field}: {message}"),
+    };
+    let located = |e: spots_core::SceneError| json(e.field, e.message);
     // Parse by shape so that errors name the real problem (an untagged enum only says
     // "did not match any variant").
-    let (queries, many) = if value.is_array() {
-        let qs: Vec<ReasonQuery> =
-            serde_json::from_value(value).map_err(|e| ReasonError::Json {
-                path: origin.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        (qs, true)
+    let many = text.trim_start().starts_with('[');
+    let queries = if many {
+        spots_core::load::parse_json::<Vec<ReasonQuery>>(text).map_err(located)?
     } else {
-        let q: ReasonQuery = serde_json::from_value(value).map_err(|e| ReasonError::Json {
-            path: origin.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        (vec![q], false)
+        vec![spots_core::load::parse_json::<ReasonQuery>(text).map_err(located)?]
     };
     for (i, q) in queries.iter().enumerate() {
         q.validate().map_err(|e| match e {
-            ReasonError::InvalidQuery { path, message } if many => ReasonError::InvalidQuery {
-                path: format!("[{i}].{path}"),
-                message,
-            },
+            ReasonError::InvalidQuery { path, message } => {
+                let field = if many { format!("[{i}].{path}") } else { path };
+                let at = spots_core::json::locate(text, &field);
+                let e = spots_core::SceneError::new(field, message).at(at);
+                json(e.field, e.message)
+            }
             other => other,
         })?;
     }
@@ -230,11 +228,12 @@ pub fn parse_queries(text: &str, origin: &Path) -> Result<Vec<ReasonQuery>, Reas
 /// Reads and validates a query file (one query or an array of them).
 ///
 /// # Errors
-/// [`ReasonError::Io`] when the file cannot be read, otherwise as [`parse_queries`].
+/// [`ReasonError::Json`] when the file cannot be read or is larger than
+/// [`spots_core::limits::MAX_FILE_BYTES`], otherwise as [`parse_queries`].
 pub fn load_queries(path: &Path) -> Result<Vec<ReasonQuery>, ReasonError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ReasonError::Io {
+    let text = spots_core::load::read_text(path).map_err(|e| ReasonError::Json {
         path: path.to_path_buf(),
-        source,
+        message: e.message,
     })?;
     parse_queries(&text, path)
 }

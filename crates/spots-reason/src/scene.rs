@@ -8,8 +8,8 @@ use spots_core::reasoning::{
 };
 
 use crate::{
-    EmbeddedReasoner, FallbackReasoner, LlmReasoner, ObjectDesc, ReasonError, ReasonQuery,
-    Reasoner, Receptacle,
+    EmbeddedReasoner, FallbackReasoner, LlmConfig, LlmOptions, LlmReasoner, ObjectDesc,
+    ReasonError, ReasonQuery, Reasoner, Receptacle,
 };
 
 /// Adapts a [`Reasoner`] to the pipeline's [`ReceptacleChooser`].
@@ -120,16 +120,51 @@ pub fn default_kind(scene: &spots_core::Scene) -> ReasonerKind {
 /// Builds the chooser for a kind (`None` for [`ReasonerKind::None`]). Models load once here.
 ///
 /// # Errors
-/// A missing embedded model, or an LLM configuration error.
+/// As [`chooser_with`].
 pub fn chooser(kind: ReasonerKind) -> Result<Option<SharedChooser>, ReasonError> {
+    chooser_with(kind, &LlmOptions::default())
+}
+
+/// [`chooser`] with overrides of the LLM configuration (`--llm-timeout`, `--llm-budget`).
+///
+/// # Errors
+/// As [`reasoner`].
+pub fn chooser_with(
+    kind: ReasonerKind,
+    llm: &LlmOptions,
+) -> Result<Option<SharedChooser>, ReasonError> {
+    Ok(reasoner(kind, llm)?.map(|r| Arc::new(ChooserAdapter(r)) as SharedChooser))
+}
+
+/// The reasoner a kind names (`None` for [`ReasonerKind::None`]); models load once here.
+///
+/// For [`ReasonerKind::Llm`] the configuration is [`LlmConfig::from_env`] with `llm` applied.
+/// When that configuration is missing or invalid (no `SPOTS_LLM_MODEL`, say), the non-strict
+/// kind answers with the embedded reasoner and a warning in every ranking, like any other
+/// failure of the LLM; the strict kind returns the error.
+///
+/// # Errors
+/// A missing embedded model, or (strict only) an LLM configuration error.
+pub fn reasoner(
+    kind: ReasonerKind,
+    llm: &LlmOptions,
+) -> Result<Option<Box<dyn Reasoner>>, ReasonError> {
     Ok(match kind {
         ReasonerKind::None => None,
-        ReasonerKind::Embedded => Some(Arc::new(ChooserAdapter(EmbeddedReasoner::new()?))),
+        ReasonerKind::Embedded => Some(Box::new(EmbeddedReasoner::new()?)),
         ReasonerKind::Llm { strict } => {
-            let llm = LlmReasoner::from_env()?;
-            let fb = FallbackReasoner::new(Box::new(llm), Box::new(EmbeddedReasoner::new()?))
-                .strict(strict);
-            Some(Arc::new(ChooserAdapter(fb)))
+            let built = LlmConfig::from_env()
+                .map(|c| llm.apply(c))
+                .and_then(LlmReasoner::new);
+            let fb = match built {
+                Ok(r) => FallbackReasoner::new(Box::new(r), Box::new(EmbeddedReasoner::new()?))
+                    .strict(strict),
+                Err(e) if strict => return Err(e),
+                Err(e) => {
+                    FallbackReasoner::unavailable("llm", &e, Box::new(EmbeddedReasoner::new()?))
+                }
+            };
+            Some(Box::new(fb))
         }
     })
 }

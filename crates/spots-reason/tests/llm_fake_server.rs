@@ -20,6 +20,9 @@ enum Answer {
     Http(u16, Vec<(&'static str, String)>, String),
     /// Wait, then answer.
     Slow(Duration, Box<Answer>),
+    /// Status 200 and `n` bytes of `[` with no content-length, written in chunks until done
+    /// or the client hangs up; then the connection closes.
+    Stream(usize),
 }
 
 fn chat(content: &str, prompt_tokens: u64, completion_tokens: u64) -> Answer {
@@ -158,6 +161,22 @@ async fn write_answer(sock: &mut tokio::net::TcpStream, answer: Answer) -> std::
     while let Answer::Slow(d, inner) = answer {
         tokio::time::sleep(d).await;
         answer = *inner;
+    }
+    if let Answer::Stream(n) = answer {
+        sock.write_all(
+            b"HTTP/1.1 200 X\r\ncontent-type: application/json\r\nconnection: close\r\n\r\n",
+        )
+        .await?;
+        let chunk = vec![b'['; 64 * 1024];
+        let mut sent = 0;
+        while sent < n {
+            let k = chunk.len().min(n - sent);
+            sock.write_all(&chunk[..k]).await?;
+            sent += k;
+        }
+        sock.flush().await?;
+        // Close, so the client sees the end of the body.
+        return Err(std::io::Error::other("stream done"));
     }
     let Answer::Http(code, headers, body) = answer else {
         return Ok(());
@@ -566,4 +585,369 @@ fn env_child() {
     assert_eq!(c.base_url, "http://127.0.0.1:9/v1");
     assert_eq!(c.api_key.as_deref(), Some(KEY));
     println!("ENV-OK {c:?}");
+}
+
+fn retry_after(value: &str) -> Answer {
+    Answer::Http(
+        429,
+        vec![("retry-after", value.to_owned())],
+        json!({"error": "slow down"}).to_string(),
+    )
+}
+
+#[test]
+fn huge_retry_after_ends_the_query_at_once_within_the_budget() {
+    for value in [
+        "1e20",
+        "1e308",
+        "99999999999999999999999999",
+        "Fri, 31 Dec 9999 23:59:59 GMT",
+    ] {
+        let server = FakeServer::start(vec![retry_after(value), chat(GOOD, 1, 1)]);
+        let mut c = config(&server);
+        c.total_budget = Duration::from_secs(3);
+        let start = Instant::now();
+        let err = LlmReasoner::new(c.clone())
+            .expect("reasoner")
+            .rank(&query())
+            .expect_err("must fail");
+        assert!(
+            matches!(err, ReasonError::LlmBudget { .. }),
+            "{value}: {err}"
+        );
+        assert!(err.to_string().contains("Retry-After"), "{err}");
+        assert!(
+            start.elapsed() < Duration::from_secs(2),
+            "{:?}",
+            start.elapsed()
+        );
+        assert_eq!(server.requests().len(), 1, "no retry past the budget");
+        // Non-strict: the fallback answers.
+        let server = FakeServer::start(vec![retry_after(value)]);
+        let fb = FallbackReasoner::new(
+            Box::new(LlmReasoner::new(config(&server)).expect("reasoner")),
+            Box::new(Fixed),
+        );
+        let r = fb.rank(&query()).expect("fallback answers");
+        assert_eq!(r.reasoner, "fixed");
+    }
+}
+
+#[test]
+fn unusable_retry_after_values_fall_back_to_the_usual_back_off() {
+    for value in [
+        "-5",
+        "NaN",
+        "inf",
+        "soon",
+        "",
+        "1e",
+        "Fri, 32 Dec 2024 00:00:00 GMT",
+    ] {
+        let server = FakeServer::start(vec![retry_after(value), chat(GOOD, 1, 1)]);
+        let r = LlmReasoner::new(config(&server))
+            .expect("reasoner")
+            .rank(&query())
+            .unwrap_or_else(|e| panic!("{value:?}: {e}"));
+        assert_good(&r);
+        assert_eq!(server.requests().len(), 2);
+    }
+    // A date in the past means now.
+    let server = FakeServer::start(vec![
+        retry_after("Sun, 06 Nov 1994 08:49:37 GMT"),
+        chat(GOOD, 1, 1),
+    ]);
+    let r = LlmReasoner::new(config(&server))
+        .expect("reasoner")
+        .rank(&query())
+        .expect("rank");
+    assert_good(&r);
+}
+
+#[test]
+fn oversized_reply_is_rejected_before_parsing() {
+    // 10 MB of `[`, announced by content-length: refused without reading it.
+    let big = "[".repeat(10 << 20);
+    let server = FakeServer::start(vec![Answer::Http(200, vec![], big)]);
+    let start = Instant::now();
+    let err = LlmReasoner::new(config(&server))
+        .expect("reasoner")
+        .rank(&query())
+        .expect_err("must fail");
+    assert!(matches!(err, ReasonError::LlmReply(_)), "{err}");
+    assert!(
+        err.to_string()
+            .contains(&format!("cap of {} bytes", spots_reason::MAX_REPLY_BYTES)),
+        "{err}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(3),
+        "{:?}",
+        start.elapsed()
+    );
+    assert_eq!(
+        server.requests().len(),
+        1,
+        "an oversized reply is not retried"
+    );
+}
+
+#[test]
+fn oversized_streamed_reply_is_cut_at_the_cap_without_reading_the_rest() {
+    // 512 MiB with no content-length: reading it all (let alone parsing) would take far
+    // longer than the bound, and the client stops at the cap.
+    let mut c;
+    let server = FakeServer::start(vec![Answer::Stream(512 << 20)]);
+    c = config(&server);
+    c.request_timeout = Duration::from_secs(20);
+    c.total_budget = Duration::from_secs(30);
+    let start = Instant::now();
+    let err = LlmReasoner::new(c)
+        .expect("reasoner")
+        .rank(&query())
+        .expect_err("must fail");
+    assert!(err.to_string().contains("cap of"), "{err}");
+    assert!(
+        start.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        start.elapsed()
+    );
+}
+
+#[test]
+fn reply_just_under_the_cap_is_used() {
+    let pad = "x".repeat(spots_reason::MAX_REPLY_BYTES - 2000);
+    let reply = json!({"ranking": [
+        {"name": "lower", "score": 0.9, "reason": pad},
+        {"name": "upper", "score": 0.1, "reason": "glasses"}
+    ]})
+    .to_string();
+    let server = FakeServer::start(vec![chat(&reply, 1, 1)]);
+    let r = LlmReasoner::new(config(&server))
+        .expect("reasoner")
+        .rank(&query())
+        .expect("rank");
+    assert_eq!(r.ranked[0].name, "lower");
+    assert_eq!(r.ranked[0].rationale.len(), pad.len());
+}
+
+#[test]
+fn oversized_error_body_is_cut_and_retried() {
+    let huge = format!("{KEY} {}", "e".repeat(3 << 20));
+    let server = FakeServer::start(vec![Answer::Http(500, vec![], huge), chat(GOOD, 1, 1)]);
+    let r = LlmReasoner::new(config(&server))
+        .expect("reasoner")
+        .rank(&query())
+        .expect("rank");
+    assert_good(&r);
+}
+
+/// Every string of a ranking that came from the endpoint.
+fn all_text(r: &Ranking) -> String {
+    let mut t = format!("{r:?}");
+    t.push_str(&serde_json::to_string(r).unwrap_or_default());
+    t
+}
+
+#[test]
+fn the_key_echoed_in_a_usable_reply_is_redacted_everywhere() {
+    // In the model's names (one unknown, then rejected), in rationales, and spelt with JSON
+    // escapes in the envelope and in the model's own JSON.
+    let escaped_key: String = KEY
+        .chars()
+        .map(|c| format!("\\u{:04x}", c as u32))
+        .collect();
+    let named = json!({"ranking": [
+        {"name": format!("{KEY} drawer"), "score": 0.9, "reason": "?"},
+        {"name": "lower", "score": 0.5, "reason": ""}
+    ]})
+    .to_string();
+    let good_with_key = format!(
+        r#"{{"ranking":[{{"name":"lower","score":0.9,"reason":"books, says {KEY}"}},{{"name":"upper","score":0.1,"reason":"key {escaped_key}"}}]}}"#
+    );
+    let server = FakeServer::start(vec![chat(&named, 1, 1), chat(&good_with_key, 1, 1)]);
+    let r = LlmReasoner::new(config(&server))
+        .expect("reasoner")
+        .rank(&query())
+        .expect("rank");
+    let text = all_text(&r);
+    assert!(!text.contains(KEY), "key leaked: {text}");
+    assert!(
+        r.ranked[0].rationale.contains("<redacted>"),
+        "{:?}",
+        r.ranked
+    );
+    assert!(
+        r.ranked[1].rationale.contains("<redacted>"),
+        "{:?}",
+        r.ranked
+    );
+    assert!(
+        r.warnings.iter().any(|w| w.contains("<redacted> drawer")),
+        "{:?}",
+        r.warnings
+    );
+    // The correction sent back to the endpoint carries the redacted text too.
+    let second = server.requests()[1].body.to_string();
+    assert!(!second.contains(KEY), "{second}");
+
+    // The envelope spelling the key with escapes.
+    let body = format!(
+        r#"{{"choices":[{{"message":{{"content":"{{\"ranking\":[\"lower\",\"upper\"]}} -- {escaped_key}"}}}}]}}"#
+    );
+    let server = FakeServer::start(vec![Answer::Http(200, vec![], body)]);
+    let r = LlmReasoner::new(config(&server))
+        .expect("reasoner")
+        .rank(&query())
+        .expect("rank");
+    assert!(!all_text(&r).contains(KEY), "{r:?}");
+    assert!(
+        r.reply.as_deref().is_some_and(|t| t.contains("<redacted>")),
+        "{r:?}"
+    );
+}
+
+#[test]
+fn the_key_echoed_in_an_unusable_reply_is_redacted_from_errors_and_warnings() {
+    let unusable = format!("I cannot answer, key {KEY}");
+    let answers = [
+        // Unusable content, twice.
+        vec![chat(&unusable, 1, 1), chat(&unusable, 1, 1)],
+        // Not JSON at all.
+        vec![Answer::Http(200, vec![], unusable.clone())],
+        // JSON without choices.
+        vec![Answer::Http(
+            200,
+            vec![],
+            json!({"note": unusable}).to_string(),
+        )],
+        // Unknown names, twice.
+        vec![
+            chat(&json!([format!("{KEY}")]).to_string(), 1, 1),
+            chat(&json!([format!("the {KEY}")]).to_string(), 1, 1),
+        ],
+        // A 400 echoing it, then unusable.
+        vec![
+            Answer::Http(400, vec![], unusable.clone()),
+            chat(&unusable, 1, 1),
+            chat(&unusable, 1, 1),
+        ],
+    ];
+    for script in answers {
+        let server = FakeServer::start(script.clone());
+        let err = LlmReasoner::new(config(&server))
+            .expect("reasoner")
+            .rank(&query())
+            .expect_err("must fail");
+        let msg = format!("{err} {err:?}");
+        assert!(!msg.contains(KEY), "key leaked: {msg}");
+        assert!(msg.contains("<redacted>"), "{msg}");
+        let server = FakeServer::start(script);
+        let r = FallbackReasoner::new(
+            Box::new(LlmReasoner::new(config(&server)).expect("reasoner")),
+            Box::new(Fixed),
+        )
+        .rank(&query())
+        .expect("fallback");
+        assert!(!all_text(&r).contains(KEY), "{r:?}");
+        for req in server.requests().iter().skip(1) {
+            // Only the header carries the key, never a message body.
+            assert!(!req.body.to_string().contains(KEY), "{}", req.body);
+        }
+    }
+}
+
+#[test]
+fn budget_and_timeout_builders_bound_the_query() {
+    let slow = || Answer::Slow(Duration::from_secs(3), Box::new(chat(GOOD, 1, 1)));
+    let server = FakeServer::start(vec![slow(), slow(), slow()]);
+    let c = LlmConfig::new(&server.base_url, "fake-model")
+        .with_request_timeout(Duration::from_millis(200))
+        .with_total_budget(Duration::from_millis(600));
+    assert_eq!(c.request_timeout, Duration::from_millis(200));
+    let start = Instant::now();
+    let err = LlmReasoner::new(c)
+        .expect("reasoner")
+        .rank(&query())
+        .expect_err("must fail");
+    assert!(matches!(err, ReasonError::LlmBudget { .. }), "{err}");
+    assert!(
+        start.elapsed() < Duration::from_millis(1500),
+        "{:?}",
+        start.elapsed()
+    );
+}
+
+/// Runs this test binary's `env_report` child with `vars` set (and the LLM variables not
+/// named cleared), and returns what it printed.
+fn run_env_child(vars: &[(&str, &str)]) -> String {
+    let exe = std::env::current_exe().expect("exe");
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args(["--exact", "env_report", "--nocapture", "--include-ignored"])
+        .env("SPOTS_ENV_CHILD", "1");
+    for k in [
+        "OPENAI_BASE_URL",
+        "OPENAI_API_KEY",
+        "SPOTS_LLM_MODEL",
+        "SPOTS_LLM_TIMEOUT",
+        "SPOTS_LLM_BUDGET",
+    ] {
+        cmd.env_remove(k);
+    }
+    cmd.envs(vars.iter().copied());
+    let out = cmd.output().expect("child");
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}");
+    text.lines()
+        .find_map(|l| l.strip_prefix("REPORT "))
+        .unwrap_or_else(|| panic!("no report: {text}"))
+        .to_owned()
+}
+
+#[test]
+fn timeout_and_budget_are_read_from_the_environment_and_checked() {
+    let m = ("SPOTS_LLM_MODEL", "m");
+    assert_eq!(run_env_child(&[m]), "ok 30 90");
+    assert_eq!(
+        run_env_child(&[m, ("SPOTS_LLM_TIMEOUT", "2.5"), ("SPOTS_LLM_BUDGET", " 7 ")]),
+        "ok 2.5 7"
+    );
+    assert_eq!(run_env_child(&[m, ("SPOTS_LLM_BUDGET", "  ")]), "ok 30 90");
+    for (var, value) in [
+        ("SPOTS_LLM_TIMEOUT", "abc"),
+        ("SPOTS_LLM_TIMEOUT", "NaN"),
+        ("SPOTS_LLM_TIMEOUT", "0"),
+        ("SPOTS_LLM_BUDGET", "-1"),
+        ("SPOTS_LLM_BUDGET", "1e20"),
+        ("SPOTS_LLM_BUDGET", "inf"),
+        ("SPOTS_LLM_BUDGET", "3601"),
+    ] {
+        let r = run_env_child(&[m, (var, value)]);
+        assert!(
+            r.starts_with("err LLM configuration: ") && r.contains(var) && r.contains("3600"),
+            "{var}={value}: {r}"
+        );
+    }
+    let long = "9x".repeat(5000);
+    let r = run_env_child(&[m, ("SPOTS_LLM_TIMEOUT", &long)]);
+    assert!(r.len() < 300, "the value is cut in the message: {r}");
+    assert!(run_env_child(&[]).contains("SPOTS_LLM_MODEL is not set"));
+}
+
+/// Runs only as the child of the test above (it is ignored otherwise).
+#[test]
+#[ignore = "child process of timeout_and_budget_are_read_from_the_environment_and_checked"]
+fn env_report() {
+    if std::env::var_os("SPOTS_ENV_CHILD").is_none() {
+        return;
+    }
+    match LlmConfig::from_env() {
+        Ok(c) => println!(
+            "REPORT ok {} {}",
+            c.request_timeout.as_secs_f64(),
+            c.total_budget.as_secs_f64()
+        ),
+        Err(e) => println!("REPORT err {e}"),
+    }
 }

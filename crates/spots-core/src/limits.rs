@@ -1,0 +1,144 @@
+//! Every size, count and duration a user can write is bounded here, once, at the edge.
+//!
+//! A scene past a limit is bad input (exit code 2 in the CLI, `SceneError` in Python) that
+//! names the field, the value and the limit; nothing past these bounds reaches a physics
+//! engine, an allocation or a loop. The values are documented in `docs/scene-format.md`
+//! ("Limits"); a test checks that page lists each of them.
+//!
+//! Why these values: physics runs in `f32` (rapier, parry) and MuJoCo's `f64` with `f32`
+//! meshes, so positions and sizes stay within 10⁴ m of the origin and above 0.1 mm, where
+//! contact is still resolved to a fraction of a millimetre; counts are chosen so that the
+//! largest accepted query stays under about 2 GB of memory.
+
+use crate::error::SceneError;
+
+/// Largest scene or query file, and largest scene JSON text, in bytes (64 MiB).
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
+/// Largest absolute coordinate of any position, and largest size, in metres.
+pub const MAX_COORDINATE: f64 = 1.0e4;
+/// Smallest size (a box's extent, a radius, a length) in metres: 0.1 mm.
+pub const MIN_SIZE: f64 = 1.0e-4;
+/// Smallest and largest per-axis mesh scale.
+pub const MESH_SCALE_RANGE: (f64, f64) = (1.0e-6, 1.0e4);
+/// Smallest and largest mass in kg.
+pub const MASS_RANGE: (f64, f64) = (1.0e-6, 1.0e6);
+/// Smallest and largest density in kg/m³.
+pub const DENSITY_RANGE: (f64, f64) = (1.0e-3, 1.0e6);
+/// Largest friction coefficient.
+pub const MAX_FRICTION: f64 = 10.0;
+/// Largest number of environment objects.
+pub const MAX_OBJECTS: usize = 10_000;
+/// Largest number of convex parts of one object (compound parts, URDF links and
+/// decomposition pieces together).
+pub const MAX_PARTS: usize = 10_000;
+/// Largest number of candidates: points × orientations × yaws, counted after expansion.
+pub const MAX_CANDIDATES: usize = 1_000_000;
+/// Largest number of ray-cast samples on one `candidates.on` object (its extent in x over
+/// the spacing, times its extent in y over the spacing).
+pub const MAX_SURFACE_SAMPLES: usize = 1_000_000;
+/// Smallest physics timestep in seconds.
+pub const MIN_TIMESTEP: f64 = 1.0e-5;
+/// Longest `settle_time`, `perturbation.duration` and `rest_time`, each, in seconds.
+pub const MAX_PHASE_TIME: f64 = 60.0;
+/// Most physics steps of one rollout: (`settle_time` + `perturbation.duration`) / `timestep`.
+pub const MAX_STEPS_PER_ROLLOUT: usize = 100_000;
+/// Most recorded poses of a whole query: candidates × samples per rollout (64 bytes each,
+/// so about 1 GB at the limit).
+pub const MAX_RECORDED_POSES: usize = 15_000_000;
+/// Most kicks of the perturbation phase.
+pub const MAX_KICKS: u32 = 1_000;
+/// Largest kick: linear (m/s) and angular (rad/s) speed change.
+pub const MAX_KICK: (f64, f64) = (100.0, 1_000.0);
+/// Most returned samples (`params.samples`) and density modes (`params.modes`).
+pub const MAX_SAMPLES: usize = 10_000;
+/// Most MuJoCo solver, line-search and no-slip iterations per step.
+pub const MAX_SOLVER_ITERATIONS: u32 = 10_000;
+/// Most vertices of one mesh file.
+pub const MAX_MESH_VERTICES: usize = 200_000;
+/// Most triangles of one mesh file.
+pub const MAX_MESH_TRIANGLES: usize = 400_000;
+/// Largest VHACD voxel resolution and part count of a decomposition.
+pub const MAX_VHACD: (u32, u32) = (512, 1_024);
+/// Largest KDE bandwidth and receptacle radius, in metres.
+pub const MAX_RADIUS: f64 = 10.0;
+/// Most worker threads; more are capped to this, with a warning.
+pub const MAX_THREADS: usize = 256;
+
+/// The worker-thread count to use for a request: `None` or 0 mean all cores; more than
+/// [`MAX_THREADS`] is capped, and the second value is the warning to show.
+///
+/// ```
+/// let (n, warning) = spots_core::limits::thread_count(Some(100_000));
+/// assert_eq!(n, spots_core::limits::MAX_THREADS);
+/// assert!(warning.is_some());
+/// ```
+pub fn thread_count(requested: Option<usize>) -> (usize, Option<String>) {
+    match requested {
+        Some(n) if n > MAX_THREADS => (
+            MAX_THREADS,
+            Some(format!(
+                "{n} worker threads requested; using {MAX_THREADS}, the most SPOTS starts"
+            )),
+        ),
+        Some(n) if n > 0 => (n, None),
+        _ => (0, None),
+    }
+}
+
+/// Checks `v` lies in `[lo, hi]` (and is finite), naming `field`.
+pub(crate) fn in_range(
+    v: f64,
+    lo: f64,
+    hi: f64,
+    field: &str,
+    what: &str,
+) -> Result<(), SceneError> {
+    if !v.is_finite() {
+        return Err(SceneError::new(
+            field,
+            format!("must be a finite number, got {v}"),
+        ));
+    }
+    if v < lo || v > hi {
+        return Err(SceneError::new(
+            field,
+            format!(
+                "{} is out of range: {what} must be in [{}, {}]",
+                num(v),
+                num(lo),
+                num(hi)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A number as a person reads it: `0.05`, `1e-300`, `1e39`, never 300 zeros.
+///
+/// ```
+/// use spots_core::limits::num;
+/// assert_eq!((num(0.05), num(1e-300), num(1e39), num(60.0)), ("0.05".into(), "1e-300".into(), "1e39".into(), "60".into()));
+/// ```
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Checks a count against its limit, naming `field` and saying how it was counted.
+///
+/// # Errors
+/// `n` above `max`, infinite or NaN.
+pub fn count(n: f64, max: usize, field: &str, counted: &str) -> Result<(), SceneError> {
+    // `!(n <= max)` also catches NaN and infinity from a zero or subnormal spacing.
+    if !(n <= max as f64) {
+        return Err(SceneError::new(
+            field,
+            format!("{counted} gives {n:.3e}; the limit is {max:e}"),
+        ));
+    }
+    Ok(())
+}
