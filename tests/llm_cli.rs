@@ -13,12 +13,24 @@ fn root() -> PathBuf {
 
 /// Serves each scripted (status, body) once per request, records request bodies.
 fn fake_server(script: Vec<(u16, String)>) -> (String, Arc<Mutex<Vec<String>>>) {
+    fake_server_with_headers(
+        script
+            .into_iter()
+            .map(|(status, body)| (status, String::new(), body))
+            .collect(),
+    )
+}
+
+/// As [`fake_server`], with extra header lines (each ending in `\r\n`) per answer.
+fn fake_server_with_headers(
+    script: Vec<(u16, String, String)>,
+) -> (String, Arc<Mutex<Vec<String>>>) {
     let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
     let url = format!("http://{}/v1", listener.local_addr().expect("addr"));
     let seen = Arc::new(Mutex::new(Vec::new()));
     let seen2 = Arc::clone(&seen);
     std::thread::spawn(move || {
-        for ((status, body), stream) in script.into_iter().zip(listener.incoming()) {
+        for ((status, headers, body), stream) in script.into_iter().zip(listener.incoming()) {
             let Ok(mut s) = stream else { return };
             let mut r = BufReader::new(s.try_clone().expect("clone"));
             let mut len = 0usize;
@@ -38,7 +50,7 @@ fn fake_server(script: Vec<(u16, String)>) -> (String, Arc<Mutex<Vec<String>>>) 
                 .expect("lock")
                 .push(String::from_utf8_lossy(&req).into_owned());
             let resp = format!(
-                "HTTP/1.1 {status} X\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
+                "HTTP/1.1 {status} X\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n{headers}\r\n{body}",
                 body.len()
             );
             let _ = s.write_all(resp.as_bytes());
@@ -183,4 +195,314 @@ fn reason_answers_queries_in_order() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+}
+
+const KEY: &str = "sk-secret-test-key";
+
+/// `spots-cli ARGS` in the checkout with the fake endpoint's variables (the key included),
+/// `unset` removed from the environment.
+fn cli(url: &str, args: &[&str], unset: &[&str]) -> (std::process::Output, std::time::Duration) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_spots-cli"));
+    cmd.args(args)
+        .current_dir(root())
+        .env("OPENAI_BASE_URL", url)
+        .env("OPENAI_API_KEY", KEY)
+        .env("SPOTS_LLM_MODEL", "fake-model")
+        .env_remove("SPOTS_LLM_TIMEOUT")
+        .env_remove("SPOTS_LLM_BUDGET");
+    for k in unset {
+        cmd.env_remove(k);
+    }
+    let start = std::time::Instant::now();
+    let o = cmd.output().expect("runs");
+    (o, start.elapsed())
+}
+
+fn text(o: &std::process::Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// `verify` of the category shelf with `extra`, writing `--json` and `--record` into a fresh
+/// folder; returns the output, the JSON text and the MCAP bytes (empty when not written).
+fn verify_outputs(
+    url: &str,
+    extra: &[&str],
+    unset: &[&str],
+) -> (std::process::Output, String, Vec<u8>) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("out.json");
+    let mcap = dir.path().join("run.mcap");
+    let mut args = vec![
+        "verify",
+        "assets/scenes/category_shelf.json",
+        "--quiet",
+        "--json",
+        json.to_str().expect("utf-8"),
+        "--record",
+        mcap.to_str().expect("utf-8"),
+    ];
+    args.extend_from_slice(extra);
+    let (o, _) = cli(url, &args, unset);
+    let j = std::fs::read_to_string(&json).unwrap_or_default();
+    let m = std::fs::read(&mcap).unwrap_or_default();
+    (o, j, m)
+}
+
+fn contains(haystack: &[u8], needle: &str) -> bool {
+    haystack
+        .windows(needle.len())
+        .any(|w| w == needle.as_bytes())
+}
+
+#[test]
+fn retry_after_1e20_falls_back_or_fails_cleanly_within_the_budget() {
+    let script = || {
+        (0..8)
+            .map(|_| (429, "retry-after: 1e20\r\n".to_owned(), "{}".to_owned()))
+            .collect()
+    };
+    // Non-strict: falls back to the embedded reasoner (this used to panic, exit 101).
+    let (url, _) = fake_server_with_headers(script());
+    let (o, j, _) = verify_outputs(&url, &["--reasoner", "llm", "--llm-budget", "2"], &[]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("warning") && err.contains("Retry-After"),
+        "{err}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&j).expect("json written");
+    assert_eq!(v["reasoning"]["reasoner"], "embedded");
+    // Strict: a clean runtime error, at once (the wait is past the budget).
+    let (url, seen) = fake_server_with_headers(script());
+    let (o, took) = cli(
+        &url,
+        &[
+            "verify",
+            "assets/scenes/category_shelf.json",
+            "--quiet",
+            "--reasoner",
+            "llm-strict",
+            "--llm-budget",
+            "2",
+        ],
+        &[],
+    );
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("budget of 2.0 s") && err.contains("Retry-After"),
+        "{err}"
+    );
+    assert!(took < std::time::Duration::from_secs(30), "{took:?}");
+    assert_eq!(
+        seen.lock().expect("lock").len(),
+        1,
+        "no retry past the budget"
+    );
+    // `reason` too.
+    let (url, _) = fake_server_with_headers(script());
+    let (o, _) = cli(
+        &url,
+        &[
+            "reason",
+            "assets/queries/category_shelf_color.json",
+            "--reasoner",
+            "llm-strict",
+            "--llm-budget",
+            "2",
+        ],
+        &[],
+    );
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let (url, _) = fake_server_with_headers(script());
+    let (o, _) = cli(
+        &url,
+        &[
+            "reason",
+            "assets/queries/category_shelf_color.json",
+            "--reasoner",
+            "llm",
+        ],
+        &[],
+    );
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(out.contains("\"embedded\""), "{out}");
+}
+
+#[test]
+fn missing_model_falls_back_unless_strict() {
+    // Nothing listens: the LLM must not even be tried.
+    let url = "http://127.0.0.1:9/v1";
+    let unset = ["SPOTS_LLM_MODEL"];
+    let (o, j, _) = verify_outputs(url, &["--reasoner", "llm"], &unset);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("warning") && err.contains("SPOTS_LLM_MODEL"),
+        "{err}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&j).expect("json written");
+    assert_eq!(v["reasoning"]["chosen"], "middle_tier");
+    assert_eq!(v["reasoning"]["reasoner"], "embedded");
+    let w = v["reasoning"]["warnings"].to_string();
+    assert!(w.contains("SPOTS_LLM_MODEL is not set"), "{w}");
+
+    let (o, _) = cli(
+        url,
+        &[
+            "verify",
+            "assets/scenes/category_shelf.json",
+            "--quiet",
+            "--reasoner",
+            "llm-strict",
+        ],
+        &unset,
+    );
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("SPOTS_LLM_MODEL"), "{err}");
+
+    let q = "assets/queries/category_shelf_color.json";
+    let (o, _) = cli(url, &["reason", q, "--reasoner", "llm"], &unset);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(out.contains("SPOTS_LLM_MODEL is not set"), "{out}");
+    let (o, _) = cli(url, &["reason", q, "--reasoner", "llm-strict"], &unset);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+
+    // An invalid SPOTS_LLM_BUDGET is a configuration error like a missing model.
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_spots-cli"));
+    let o = cmd
+        .args(["reason", q, "--reasoner", "llm-strict"])
+        .current_dir(root())
+        .env("OPENAI_BASE_URL", url)
+        .env("SPOTS_LLM_MODEL", "m")
+        .env("SPOTS_LLM_BUDGET", "nan")
+        .output()
+        .expect("runs");
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("SPOTS_LLM_BUDGET"), "{err}");
+}
+
+#[test]
+fn bad_llm_limits_are_bad_input_naming_the_flag() {
+    let url = "http://127.0.0.1:9/v1";
+    for (flag, value) in [
+        ("--llm-timeout", "-1"),
+        ("--llm-timeout", "0"),
+        ("--llm-timeout", "nan"),
+        ("--llm-budget", "inf"),
+        ("--llm-budget", "1e20"),
+        ("--llm-budget", "3601"),
+        ("--llm-budget", "abc"),
+    ] {
+        for cmd in ["verify", "reason"] {
+            let file = if cmd == "verify" {
+                "assets/scenes/category_shelf.json"
+            } else {
+                "assets/queries/category_shelf_color.json"
+            };
+            let (o, _) = cli(url, &[cmd, file, "--reasoner", "llm", flag, value], &[]);
+            let (_, err) = text(&o);
+            assert_eq!(o.status.code(), Some(2), "{cmd} {flag} {value}: {err}");
+            assert!(err.contains(flag), "{cmd} {flag} {value}: {err}");
+        }
+    }
+}
+
+#[test]
+fn a_reply_past_the_byte_cap_falls_back_quickly() {
+    let (url, _) = fake_server(vec![(200, "[".repeat(10 << 20))]);
+    let (o, took) = cli(
+        &url,
+        &[
+            "verify",
+            "assets/scenes/category_shelf.json",
+            "--quiet",
+            "--reasoner",
+            "llm",
+        ],
+        &[],
+    );
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("cap of 1048576 bytes"), "{err}");
+    assert!(took < std::time::Duration::from_secs(30), "{took:?}");
+}
+
+#[test]
+fn the_key_echoed_by_the_endpoint_never_leaks() {
+    let unusable = chat(&format!("I cannot answer, key {KEY}"));
+    // An unusable reply, twice: the fallback's warning quotes it.
+    let (url, _) = fake_server(vec![(200, unusable.clone()), (200, unusable.clone())]);
+    let (o, j, m) = verify_outputs(&url, &["--reasoner", "llm"], &[]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    for (what, t) in [("stdout", &out), ("stderr", &err), ("--json", &j)] {
+        assert!(!t.contains(KEY), "the key leaked into {what}: {t}");
+    }
+    assert!(!contains(&m, KEY), "the key leaked into the MCAP recording");
+    assert!(err.contains("<redacted>"), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&j).expect("json");
+    assert!(
+        v["reasoning"]["warnings"]
+            .to_string()
+            .contains("<redacted>")
+    );
+    assert!(
+        contains(&m, "<redacted>"),
+        "the warning is recorded, redacted"
+    );
+
+    // Used replies: a receptacle name with the key (rejected), then rationales with it.
+    let named = chat(&format!(r#"{{"ranking": ["{KEY}", "middle_tier"]}}"#));
+    let good = chat(&format!(
+        r#"{{"ranking": [{{"name": "middle_tier", "score": 0.9, "reason": "red, {KEY}"}},
+            {{"name": "bottom_tier", "score": 0.3, "reason": "x"}}, {{"name": "top_tier", "score": 0.1, "reason": "y"}}]}}"#
+    ));
+    let (url, _) = fake_server(vec![(200, named.clone()), (200, good.clone())]);
+    let (o, j, m) = verify_outputs(&url, &["--reasoner", "llm-strict"], &[]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    for (what, t) in [("stdout", &out), ("stderr", &err), ("--json", &j)] {
+        assert!(!t.contains(KEY), "the key leaked into {what}: {t}");
+    }
+    assert!(!contains(&m, KEY), "the key leaked into the MCAP recording");
+    assert!(out.contains("red, <redacted>"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&j).expect("json");
+    assert_eq!(v["reasoning"]["chosen"], "middle_tier");
+    assert!(v["reasoning"]["reply"].to_string().contains("<redacted>"));
+
+    // `reason`'s stdout, for an unusable reply (non-strict) and for used ones.
+    let q = "assets/queries/category_shelf_color.json";
+    let (url, _) = fake_server(vec![(200, unusable.clone()), (200, unusable)]);
+    let (o, _) = cli(&url, &["reason", q, "--reasoner", "llm"], &[]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!out.contains(KEY) && !err.contains(KEY), "{out}{err}");
+    assert!(out.contains("<redacted>"), "{out}");
+    let (url, _) = fake_server(vec![(200, named), (200, good)]);
+    let (o, _) = cli(&url, &["reason", q, "--reasoner", "llm-strict"], &[]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!out.contains(KEY) && !err.contains(KEY), "{out}{err}");
+    assert!(out.contains("red, <redacted>"), "{out}");
+
+    // A strict failure's error message.
+    let bad_name = chat(&format!(r#"["{KEY}"]"#));
+    let (url, _) = fake_server(vec![(200, bad_name.clone()), (200, bad_name)]);
+    let (o, _) = cli(&url, &["reason", q, "--reasoner", "llm-strict"], &[]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!out.contains(KEY) && !err.contains(KEY), "{out}{err}");
+    assert!(err.contains("<redacted>"), "{err}");
 }

@@ -23,8 +23,8 @@ from typing import Any
 
 from . import _spots
 from ._spots import Candidates, PoseFit, Tested, VerifyResult, backend_names, reasoner_names
-from .errors import BackendError, ReasonerError, SceneError, SpotsError
-from .scene import Scene
+from .errors import BackendError, ReasonerError, SceneError, SpotsError, check_int
+from .scene import Scene, dumps_checked
 
 __version__: str = _spots.__version__
 
@@ -59,6 +59,8 @@ def verify(
     samples: int | None = None,
     instruction: str | None = None,
     record: str | os.PathLike[str] | None = None,
+    llm_timeout: float | None = None,
+    llm_budget: float | None = None,
 ) -> VerifyResult:
     """Runs one placement query: candidates, rollouts, rewards, density, samples.
 
@@ -72,11 +74,16 @@ def verify(
             receptacles, else none (as ``spots-cli verify``).
         seed: overrides ``params.seed`` (which defaults to 0).
         threads: worker threads for the rollouts (default: all cores). Each call gets its
-            own pool; results are the same for any thread count.
+            own pool; results are the same for any thread count. More than 256 are capped
+            to 256 with a ``RuntimeWarning``.
         samples: overrides ``params.samples`` (default 10): how many candidates to return.
         instruction: overrides the scene's ``instruction`` for the reasoner.
         record: write an MCAP recording of the run (scene, candidates, rollouts, density,
             reasoning, result) to this file for Foxglove, as ``spots-cli verify --record``.
+        llm_timeout: seconds one LLM request may take (``"llm"`` reasoners; overrides
+            ``SPOTS_LLM_TIMEOUT``, default 30, at most 3600).
+        llm_budget: seconds one query may spend on the LLM in all, retries and waits
+            included (overrides ``SPOTS_LLM_BUDGET``, default 90, at most 3600).
 
     The GIL is released while the query runs.
 
@@ -85,19 +92,22 @@ def verify(
         BackendError: the physics backend failed.
         ReasonerError: the reasoner failed.
     """
+    # Checked here, so a bad value is a SceneError naming it, not a bare OverflowError.
     kw: dict[str, Any] = {
         "backend": backend,
         "reasoner": reasoner,
-        "seed": seed,
-        "threads": threads,
-        "samples": samples,
+        "seed": check_int("seed", seed, 0, 2**64 - 1),
+        "threads": check_int("threads", threads, 1),
+        "samples": check_int("samples", samples, 1, 10_000),
         "instruction": instruction,
         "record": record,
+        "llm_timeout": llm_timeout,
+        "llm_budget": llm_budget,
     }
     if isinstance(scene, Scene):
         return _spots.verify_json(scene._json_for_core(), base_dir=scene.resolved_base_dir(), **kw)
     if isinstance(scene, Mapping):
-        return _spots.verify_json(json.dumps(dict(scene)), base_dir=Path.cwd(), **kw)
+        return _spots.verify_json(dumps_checked(dict(scene)), base_dir=Path.cwd(), **kw)
     if isinstance(scene, str | os.PathLike):
         return _spots.verify_file(scene, **kw)
     raise TypeError(f"scene: expected a path, a dict or a spots.Scene, got {type(scene).__name__}")
@@ -107,13 +117,20 @@ def reason(
     query: str | os.PathLike[str] | Mapping[str, Any] | Sequence[Mapping[str, Any]],
     *,
     reasoner: str = "embedded",
+    llm_timeout: float | None = None,
+    llm_budget: float | None = None,
 ) -> list[dict[str, Any]]:
     """Ranks the receptacles of reasoning queries (docs/reasoning.md), without physics.
 
     Args:
         query: a query dict (``target``, ``receptacles``, ``instruction``), a list of them,
             or the path of a query file holding one or an array.
-        reasoner: ``"embedded"`` (offline, the default), ``"llm"`` or ``"llm-strict"``.
+        reasoner: ``"embedded"`` (offline, the default), ``"llm"`` (falls back to embedded
+            with a warning, also when ``SPOTS_LLM_MODEL`` is unset) or ``"llm-strict"``.
+        llm_timeout: seconds one LLM request may take (overrides ``SPOTS_LLM_TIMEOUT``,
+            default 30, at most 3600).
+        llm_budget: seconds one query may spend on the LLM in all (overrides
+            ``SPOTS_LLM_BUDGET``, default 90, at most 3600).
 
     Returns:
         One ranking per query, in order: ``{"reasoner", "ranked": [{"name", "score",
@@ -123,18 +140,23 @@ def reason(
         SceneError: a malformed query (``.field`` names it, e.g. ``receptacles[1].label``).
         ReasonerError: the reasoner failed (e.g. its model is not installed).
     """
+    kw: dict[str, Any] = {
+        "reasoner": reasoner,
+        "llm_timeout": llm_timeout,
+        "llm_budget": llm_budget,
+    }
     if isinstance(query, str | os.PathLike):
         p = Path(query)
         try:
             text = p.read_text(encoding="utf-8")
         except OSError as e:
             raise SceneError(f"cannot read: {e}", field="(file)", file=str(p)) from None
-        return _spots.reason_json(text, origin=p, reasoner=reasoner)
+        return _spots.reason_json(text, origin=p, **kw)
     if isinstance(query, Mapping):
         data: Any = dict(query)
     else:
         data = [dict(q) for q in query]
-    return _spots.reason_json(json.dumps(data), origin=Path("<query>"), reasoner=reasoner)
+    return _spots.reason_json(dumps_checked(data), origin=Path("<query>"), **kw)
 
 
 def scene_schema() -> dict[str, Any]:

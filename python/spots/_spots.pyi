@@ -34,6 +34,8 @@ def verify_file(
     samples: int | None = None,
     instruction: str | None = None,
     record: str | os.PathLike[str] | None = None,
+    llm_timeout: float | None = None,
+    llm_budget: float | None = None,
 ) -> VerifyResult: ...
 def verify_json(
     text: str,
@@ -46,12 +48,19 @@ def verify_json(
     samples: int | None = None,
     instruction: str | None = None,
     record: str | os.PathLike[str] | None = None,
+    llm_timeout: float | None = None,
+    llm_budget: float | None = None,
 ) -> VerifyResult: ...
 def validate_json(text: str, *, base_dir: str | os.PathLike[str]) -> None: ...
 def scene_schema() -> str: ...
 def backend_names() -> list[str]: ...
 def reason_json(
-    text: str, *, origin: str | os.PathLike[str], reasoner: str = "embedded"
+    text: str,
+    *,
+    origin: str | os.PathLike[str],
+    reasoner: str = "embedded",
+    llm_timeout: float | None = None,
+    llm_budget: float | None = None,
 ) -> list[dict[str, Any]]: ...
 def reasoner_names() -> list[str]: ...
 def fit_upright(

@@ -50,3 +50,19 @@ class BackendError(SpotsError, RuntimeError):
 
 class ReasonerError(SpotsError, RuntimeError):
     """The reasoner could not rank the receptacles (e.g. its model is not installed)."""
+
+
+def check_int(name: str, value: object, lo: int, hi: int | None = None) -> int | None:
+    """``value`` as an int in ``[lo, hi]`` (``None`` passes), or a :class:`SceneError`
+    naming the argument: checked in Python before any native call."""
+    if value is None:
+        return None
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise SceneError(f"expected an integer, got {type(value).__name__}", field=name)
+    v = int(value)
+    if v < lo or (hi is not None and v > hi):
+        bound = f"from {lo} to {hi}" if hi is not None else f"at least {lo}"
+        raise SceneError(f"must be {bound}, got {v}", field=name)
+    return v

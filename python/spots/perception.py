@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +35,7 @@ import numpy.typing as npt
 
 from . import _spots
 from ._spots import PoseFit
-from .errors import SceneError
+from .errors import SceneError, check_int
 from .scene import Scene, pose_dict
 
 __all__ = [
@@ -166,7 +167,16 @@ def fit_pose(
     it the fit is point-to-plane, which lets flat faces slide into place. The points must
     be ones the camera saw.
     """
-    p = np.ascontiguousarray(points, dtype=np.float64)
+    try:
+        p = np.ascontiguousarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise SceneError(f"expected an (N, 3) array of numbers: {e}", field="points") from None
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise SceneError(f"expected shape (N, 3), got {p.shape}", field="points")
+    if yaw_deg is not None and not math.isfinite(yaw_deg):
+        raise SceneError(f"must be finite, got {yaw_deg}", field="yaw_deg")
+    check_int("max_points", max_points, 1, 1_000_000)
+    check_int("iterations", iterations, 1, 100_000)
     view = None if viewpoint is None else _floats3(viewpoint)
     return _spots.fit_upright(
         json.dumps(asset.geometry),
@@ -553,6 +563,19 @@ class TagDetection:
     pose_error: float
 
 
+#: The tag families ``pupil-apriltags`` detects.
+APRILTAG_FAMILIES = (
+    "tag36h11",
+    "tag25h9",
+    "tag16h5",
+    "tagCircle21h7",
+    "tagCircle49h12",
+    "tagStandard41h12",
+    "tagStandard52h13",
+    "tagCustom48h12",
+)
+
+
 def detect_apriltags(
     image: npt.ArrayLike,
     K: npt.ArrayLike,
@@ -578,14 +601,39 @@ def detect_apriltags(
             "detect_apriltags needs pupil-apriltags: pip install pupil-apriltags"
         ) from e
     img = np.asarray(image)
+    if not (isinstance(quad_decimate, int | float) and 1.0 <= quad_decimate <= 16.0):
+        raise SceneError(
+            f"must be a number from 1 to 16, got {quad_decimate!r}", field="quad_decimate"
+        )
+    if (
+        not isinstance(family, str)
+        or not family.split()
+        or any(f not in APRILTAG_FAMILIES for f in family.split())
+    ):
+        raise SceneError(
+            f"unknown family {family!r}; expected one of {', '.join(APRILTAG_FAMILIES)}",
+            field="family",
+        )
+    # The detector itself crashes the interpreter on tiny images (SIGFPE on 0x0, SIGSEGV
+    # on 1x1), so the size is checked first: no tag fits in fewer than 8 decimated pixels.
+    if img.ndim in (2, 3):
+        h, w = img.shape[:2]
+        if min(h, w) < 16 or min(h, w) / quad_decimate < 8:
+            raise SceneError(
+                f"image is {h}x{w} pixels; it needs at least 16 on each side and 8 after "
+                f"quad_decimate={quad_decimate}",
+                field="image",
+            )
+        if h * w > 100_000_000:
+            raise SceneError(f"image is {h}x{w} pixels; the limit is 100 megapixels", field="image")
     if img.ndim == 3 and img.shape[2] == 3:
         img = (img[..., 0] * 0.299 + img[..., 1] * 0.587 + img[..., 2] * 0.114).round()
     if img.ndim != 2:
         raise SceneError(f"expected (H, W) or (H, W, 3), got {img.shape}", field="image")
     gray = np.ascontiguousarray(np.clip(img, 0, 255).astype(np.uint8))
     k = _matrix(K, (3, 3), "K")
-    if not tag_size > 0:
-        raise SceneError(f"must be positive, got {tag_size}", field="tag_size")
+    if not (isinstance(tag_size, int | float) and math.isfinite(tag_size) and tag_size > 0):
+        raise SceneError(f"must be a positive number of metres, got {tag_size!r}", field="tag_size")
     t_wc = _matrix(T_world_cam, (4, 4), "T_world_cam") if T_world_cam is not None else None
     det = pupil_apriltags.Detector(families=family, quad_decimate=quad_decimate)
     found = det.detect(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterable, Mapping, Sequence
@@ -54,6 +55,32 @@ def _floats(v: Sequence[float] | npt.ArrayLike, n: int, field: str) -> list[floa
 
         raise SceneError(f"expected {n} numbers, got {a.shape[0]}", field=field)
     return [float(x) for x in a]
+
+
+def dumps_checked(data: Any, *, indent: int | None = None) -> str:
+    """``data`` as JSON text for the core, or a :class:`spots.SceneError` naming the first
+    value JSON cannot hold (NaN, infinity, an object of another type) by its field path."""
+
+    def walk(v: Any, path: str) -> None:
+        if isinstance(v, float) and not math.isfinite(v):
+            from .errors import SceneError
+
+            raise SceneError(f"must be a finite number, got {v}", field=path or "(root)")
+        if isinstance(v, Mapping):
+            for k, x in v.items():
+                walk(x, f"{path}.{k}" if path else str(k))
+        elif isinstance(v, list | tuple):
+            for i, x in enumerate(v):
+                walk(x, f"{path}[{i}]")
+
+    plain = _plain(data)
+    walk(plain, "")
+    try:
+        return json.dumps(plain, indent=indent, allow_nan=False)
+    except TypeError as e:
+        from .errors import SceneError
+
+        raise SceneError(f"cannot be written as JSON: {e}", field="(root)") from None
 
 
 def _plain(v: Any) -> Any:
@@ -252,7 +279,7 @@ class Scene:
 
     def to_json(self, *, indent: int | None = 1) -> str:
         """The scene as JSON text (format v1), as ``spots-cli verify`` reads it."""
-        return json.dumps(self.to_dict(), indent=indent)
+        return dumps_checked(self.to_dict(), indent=indent)
 
     @classmethod
     def from_dict(
@@ -321,7 +348,7 @@ class Scene:
         return self.base_dir if self.base_dir is not None else Path.cwd()
 
     def _json_for_core(self) -> str:
-        return json.dumps(self.to_dict())
+        return dumps_checked(self.to_dict())
 
     def validate(self) -> None:
         """Checks the scene as the core does before a run; raises :class:`spots.SceneError`

@@ -1,6 +1,7 @@
 //! `spots-cli`: stable, sensible placement poses from the command line.
 //!
-//! Exit codes: 0 success, 2 bad input (the message names the file and field), 1 runtime failure.
+//! Exit codes: 0 success, 2 bad input (the message names the file and field), 1 runtime
+//! failure, 130 interrupted (Ctrl-C or SIGTERM: the run stops and leaves no partial output).
 
 mod bench;
 mod compare;
@@ -77,7 +78,13 @@ impl CliError {
 
 impl From<spots_core::SpotsError> for CliError {
     fn from(e: spots_core::SpotsError) -> Self {
-        let code = if e.is_bad_input() { 2 } else { 1 };
+        let code = if e.is_bad_input() {
+            2
+        } else if matches!(e, spots_core::SpotsError::Cancelled) {
+            130
+        } else {
+            1
+        };
         Self {
             code,
             error: e.into(),
@@ -105,6 +112,44 @@ pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, CliError
         .num_threads(n)
         .build()
         .map_err(|e| CliError::runtime(anyhow::Error::new(e).context("starting worker threads")))
+}
+
+/// Temporary output files being written now: a second Ctrl-C removes them before it exits.
+static PENDING: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Installs the Ctrl-C / SIGTERM handler and returns the flag it sets. The first signal
+/// asks the run to stop (it does within one rollout per worker, and drops its temporary
+/// outputs); a second removes any temporary output still being written and exits at once.
+/// Both exit with code 130.
+pub fn interrupt_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let flag = std::sync::Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let installed = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            if let Ok(p) = PENDING.lock() {
+                for path in p.iter() {
+                    let _ = std::fs::remove_file(path);
+                }
+            }
+            std::process::exit(130);
+        }
+        eprintln!("interrupted: stopping (press Ctrl-C again to quit at once)");
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: cannot catch Ctrl-C ({e}); an interrupt may leave temporary files");
+    }
+    flag
+}
+
+/// Remembers (or, with `false`, forgets) a temporary output for the interrupt handler.
+pub fn track_pending(path: &std::path::Path, pending: bool) {
+    if let Ok(mut p) = PENDING.lock() {
+        p.retain(|q| q != path);
+        if pending {
+            p.push(path.to_path_buf());
+        }
+    }
 }
 
 /// Writes to stdout; a closed pipe (e.g. `| head`) is not an error.

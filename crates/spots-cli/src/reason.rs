@@ -52,6 +52,7 @@ pub fn reason_error(e: ReasonError) -> CliError {
     match e {
         ReasonError::InvalidQuery { .. }
         | ReasonError::Json { .. }
+        | ReasonError::QueryFile { .. }
         | ReasonError::Io { .. }
         | ReasonError::LlmConfig(_) => CliError::input(e),
         other => CliError::runtime(other),

@@ -83,6 +83,7 @@ pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
         samples: a.samples,
         chooser,
         instruction: a.instruction.clone(),
+        cancel: Some(crate::interrupt_flag()),
         ..VerifyOptions::default()
     };
     let bar = if !a.quiet && std::io::stderr().is_terminal() {
@@ -115,22 +116,59 @@ pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
         }
     }
     crate::print_out(&table(&run.result))?;
-    if let Some(out) = &a.json {
-        let text = serde_json::to_string_pretty(&run.result)
-            .context("serialising the result")
-            .map_err(CliError::runtime)?;
-        spots_core::output::write_atomic(out, text.as_bytes())?;
+    write_outputs(a, &run, opts.cancel.as_deref())
+}
+
+/// Writes the recording and the JSON, each whole into its temporary file first; then
+/// renames the recording into place, and the JSON last. So a JSON file that is new means
+/// the recording beside it (if one was asked for) is from the same run; an interrupt or a
+/// failure before the renames leaves the old files as they were, and no temporary behind.
+fn write_outputs(
+    a: &VerifyArgs,
+    run: &spots_core::VerifyRun,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<(), CliError> {
+    let mut pending = Vec::new();
+    let track = |p: &spots_core::output::PendingFile| crate::track_pending(p.temp_path(), true);
+    let result = (|| {
+        if let Some(out) = &a.record {
+            let opts = spots_record::RecordOptions {
+                scene_file: Some(a.scene.clone()),
+                ..spots_record::RecordOptions::default()
+            };
+            let (p, _) = spots_record::record_pending(run, out, &opts)
+                .context("recording the run")
+                .map_err(CliError::runtime)?;
+            track(&p);
+            pending.push(p);
+        }
+        if let Some(out) = &a.json {
+            let text = serde_json::to_string_pretty(&run.result)
+                .context("serialising the result")
+                .map_err(CliError::runtime)?;
+            let p = spots_core::output::prepare(out, text.as_bytes())?;
+            track(&p);
+            pending.push(p);
+        }
+        if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::SeqCst)) {
+            return Err(CliError::from(spots_core::SpotsError::Cancelled));
+        }
+        Ok(())
+    })();
+    let paths: Vec<_> = pending
+        .iter()
+        .map(|p| p.temp_path().to_path_buf())
+        .collect();
+    let result = result.and_then(|()| {
+        pending
+            .into_iter()
+            .try_for_each(|p| p.commit().map_err(CliError::from))
+    });
+    // Committed or dropped (which removes it): no longer the handler's to clean up.
+    for p in &paths {
+        crate::track_pending(p, false);
     }
-    if let Some(out) = &a.record {
-        let opts = spots_record::RecordOptions {
-            scene_file: Some(a.scene.clone()),
-            ..spots_record::RecordOptions::default()
-        };
-        spots_record::record(&run, out, &opts)
-            .context("recording the run")
-            .map_err(CliError::runtime)?;
-    }
-    Ok(())
+    result
 }
 
 fn table(r: &VerifyResult) -> String {

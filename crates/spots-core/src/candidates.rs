@@ -165,8 +165,8 @@ pub fn support_points(
     // boundary, so a micrometre of pose noise does not add or drop a row.
     let cells = |extent: f32| (f64::from(extent) / spacing).round().max(1.0);
     let rays = cells(hi.x - lo.x) * cells(hi.y - lo.y);
-    // `!(rays <= max)` also catches the infinity of a subnormal spacing.
-    if !(rays <= crate::limits::MAX_SURFACE_SAMPLES as f64) {
+    // Also catches the infinity of a subnormal spacing.
+    if !rays.is_finite() || rays > crate::limits::MAX_SURFACE_SAMPLES as f64 {
         return Err(format!(
             "a {:.3} m × {:.3} m footprint at spacing {spacing} m needs {rays:.3e} ray casts; \
              the limit is {:e}: use a coarser spacing",

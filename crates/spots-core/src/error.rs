@@ -30,10 +30,10 @@ impl SceneError {
 
     /// Appends ` at line L column C` unless the message has a position already.
     pub fn at(mut self, position: Option<(usize, usize)>) -> Self {
-        if let Some((line, column)) = position {
-            if !self.message.contains(" at line ") {
-                self.message = format!("{} at line {line} column {column}", self.message);
-            }
+        if let Some((line, column)) = position
+            && !self.message.contains(" at line ")
+        {
+            self.message = format!("{} at line {line} column {column}", self.message);
         }
         self
     }
@@ -106,6 +106,9 @@ pub enum SpotsError {
     /// The density could not be built (exit code 1).
     #[error("density: {0}")]
     Density(#[from] crate::density::DensityError),
+    /// The run was cancelled ([`crate::VerifyOptions::cancel`]; the CLI's Ctrl-C).
+    #[error("cancelled")]
+    Cancelled,
     /// Writing an output failed (exit code 1).
     #[error("writing {path}: {source}")]
     Io {

@@ -188,10 +188,10 @@ fn scan(text: &str, goal: &Goal<'_>) -> Found {
         };
         if let Some((path, key)) = next.take() {
             // A value starts here.
-            if let Goal::Locate(f) = goal {
-                if path == *f {
-                    return Found::At(s.line, s.column());
-                }
+            if let Goal::Locate(f) = goal
+                && path == *f
+            {
+                return Found::At(s.line, s.column());
             }
             let in_struct_list = matches!(
                 stack.last(),
@@ -210,8 +210,12 @@ fn scan(text: &str, goal: &Goal<'_>) -> Found {
                     column: s.column(),
                 });
             }
-            if let Some(k) = key.as_deref() {
-                if TAG_KEYS.contains(&k) && b != b'"' && matches!(goal, Goal::Check) {
+            if let Some(k) = key.as_deref()
+                && TAG_KEYS.contains(&k)
+                && b != b'"'
+                && matches!(goal, Goal::Check)
+            {
+                {
                     return Found::Problem(StrictError {
                         field: path,
                         message: format!(

@@ -133,8 +133,8 @@ pub fn num(v: f64) -> String {
 /// # Errors
 /// `n` above `max`, infinite or NaN.
 pub fn count(n: f64, max: usize, field: &str, counted: &str) -> Result<(), SceneError> {
-    // `!(n <= max)` also catches NaN and infinity from a zero or subnormal spacing.
-    if !(n <= max as f64) {
+    // Also catches NaN and infinity from a zero or subnormal spacing.
+    if !n.is_finite() || n > max as f64 {
         return Err(SceneError::new(
             field,
             format!("{counted} gives {n:.3e}; the limit is {max:e}"),

@@ -39,6 +39,9 @@ pub struct VerifyOptions {
     pub chooser: Option<SharedChooser>,
     /// Overrides the scene's `instruction`.
     pub instruction: Option<String>,
+    /// Set it (from another thread, or a signal handler) to stop the run: the rollouts
+    /// stop within one rollout per worker and `verify` returns [`SpotsError::Cancelled`].
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl std::fmt::Debug for VerifyOptions {
@@ -51,6 +54,7 @@ impl std::fmt::Debug for VerifyOptions {
             .field("reasonable", &self.reasonable)
             .field("chooser", &self.chooser.as_ref().map(|_| "..."))
             .field("instruction", &self.instruction)
+            .field("cancel", &self.cancel)
             .finish()
     }
 }
@@ -247,6 +251,14 @@ fn verify_inner(
     progress(ProgressEvent::Candidates(cands.len()));
 
     // candidates -> rollouts
+    let cancelled = || {
+        opts.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    };
+    if cancelled() {
+        return Err(SpotsError::Cancelled);
+    }
     let world = backend.build_world(&scene)?;
     let tr = Instant::now();
     let rollouts = rollout::run_all(
@@ -256,7 +268,18 @@ fn verify_inner(
         &params,
         &scene.symmetry,
         &|| progress(ProgressEvent::RolloutDone),
-    )?;
+        &cancelled,
+    )
+    .map_err(|e| {
+        if cancelled() {
+            SpotsError::Cancelled
+        } else {
+            e.into()
+        }
+    })?;
+    if cancelled() {
+        return Err(SpotsError::Cancelled);
+    }
     let rollout_seconds = tr.elapsed().as_secs_f64();
 
     // rollouts -> rewards -> density -> samples

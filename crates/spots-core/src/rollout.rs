@@ -320,6 +320,7 @@ pub fn run_all(
     p: &Params,
     symmetry: &Symmetry,
     progress: &(dyn Fn() + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<Rollout>, BackendError> {
     let sched = Schedule::new(world.timestep(), p);
     candidates
@@ -328,6 +329,10 @@ pub fn run_all(
         .map_init(
             || world.new_sim(),
             |sim, (c, placement)| {
+                if cancelled() {
+                    // The caller knows it cancelled; the collect stops at the first error.
+                    return Err(BackendError::new("-", "cancelled"));
+                }
                 let r = match placement {
                     Placement::Blocked => Ok(Rollout::not_placed(EndReason::Blocked)),
                     Placement::NoSupport => Ok(Rollout::not_placed(EndReason::NoSupport)),

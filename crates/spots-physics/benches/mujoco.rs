@@ -52,6 +52,7 @@ fn bench(c: &mut Criterion) {
                     &prepared.params,
                     &prepared.symmetry,
                     &|| {},
+                    &|| false,
                 )
                 .expect("rollouts")
             })

@@ -46,6 +46,7 @@ fn bench(c: &mut Criterion) {
                 &prepared.params,
                 &prepared.symmetry,
                 &|| {},
+                &|| false,
             )
             .expect("rollouts")
         })

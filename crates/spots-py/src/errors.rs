@@ -110,6 +110,15 @@ impl From<spots_reason::ReasonError> for Failure {
                 field: "(root)".to_owned(),
                 message,
             },
+            E::QueryFile {
+                path,
+                field,
+                message,
+            } => Failure::Scene {
+                file: Some(path),
+                field,
+                message,
+            },
             E::Io { path, source } => Failure::Scene {
                 file: Some(path),
                 field: "(file)".to_owned(),

@@ -438,6 +438,35 @@ pub fn fit_upright(
         .map(|r| DVec3::new(r[0], r[1], r[2]))
         .filter(|p| p.is_finite())
         .collect();
+    let bad = |field: &str, m: String| Err(Failure::input(field, m).into_pyerr(py));
+    let far = spots_core::limits::MAX_COORDINATE;
+    if let Some(p) = obs.iter().find(|p| p.abs().max_element() > far) {
+        return bad(
+            "points",
+            format!("a point lies at {p}, past {far} m from the origin (units must be metres)"),
+        );
+    }
+    if yaw_deg.is_some_and(|y| !y.is_finite()) {
+        return bad("yaw_deg", format!("must be finite, got {yaw_deg:?}"));
+    }
+    if !(inlier_floor.is_finite() && inlier_floor > 0.0 && inlier_floor <= 1.0) {
+        return bad(
+            "inlier_floor",
+            format!("must be in (0, 1] metres, got {inlier_floor}"),
+        );
+    }
+    if !(1..=1_000_000).contains(&max_points) {
+        return bad(
+            "max_points",
+            format!("must be from 1 to 1000000, got {max_points}"),
+        );
+    }
+    if !(1..=100_000).contains(&iterations) {
+        return bad(
+            "iterations",
+            format!("must be from 1 to 100000, got {iterations}"),
+        );
+    }
     let opts = FitOptions {
         yaw: yaw_deg.map(f64::to_radians),
         max_points,
@@ -458,6 +487,17 @@ pub fn fit_upright(
                 "has a part with no volume (sizes and radii must be positive)",
             ));
         }
-        fit_points(&parts, &obs, &opts)
+        let fit = fit_points(&parts, &obs, &opts)?;
+        if !(fit
+            .position
+            .iter()
+            .chain(&fit.quaternion)
+            .all(|x| x.is_finite()))
+        {
+            return Err(Failure::Runtime(
+                "the pose fit diverged (a non-finite pose); check the points".to_owned(),
+            ));
+        }
+        Ok(fit)
     })
 }

@@ -81,7 +81,7 @@ impl Call {
             .unwrap_or_else(|| spots_reason::scene::default_kind(&src.scene));
         self.opts.chooser = chooser_with(kind, &self.llm)?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(self.threads.unwrap_or(0))
+            .num_threads(spots_core::limits::thread_count(self.threads).0)
             .build()
             .map_err(|e| Failure::Runtime(format!("starting worker threads: {e}")))?;
         let no_progress = |_: ProgressEvent| {};
@@ -98,6 +98,21 @@ impl Call {
         }
         Ok(run.result)
     }
+}
+
+/// More than [`spots_core::limits::MAX_THREADS`] threads are capped: say so as a Python
+/// `RuntimeWarning`.
+fn warn_if_capped(py: Python<'_>, threads: Option<usize>) -> PyResult<()> {
+    if let (_, Some(w)) = spots_core::limits::thread_count(threads) {
+        let msg = std::ffi::CString::new(format!("threads: {w}")).unwrap_or_default();
+        PyErr::warn(
+            py,
+            &py.get_type::<pyo3::exceptions::PyRuntimeWarning>(),
+            &msg,
+            1,
+        )?;
+    }
+    Ok(())
 }
 
 /// Runs a query on a scene file (format v1). Errors name the file and the field.
@@ -117,6 +132,7 @@ pub fn verify_file(
     llm_timeout: Option<f64>,
     llm_budget: Option<f64>,
 ) -> PyResult<VerifyResult> {
+    warn_if_capped(py, threads)?;
     let call = Call::new(
         backend,
         reasoner,
@@ -153,6 +169,7 @@ pub fn verify_json(
     llm_timeout: Option<f64>,
     llm_budget: Option<f64>,
 ) -> PyResult<VerifyResult> {
+    warn_if_capped(py, threads)?;
     let call = Call::new(
         backend,
         reasoner,

@@ -40,6 +40,18 @@ pub enum ReasonError {
         source: std::io::Error,
     },
 
+    /// A query file is bad input: its path, the field and what is wrong (with the line and
+    /// column where the field is).
+    #[error("{path}: {field}: {message}")]
+    QueryFile {
+        /// The file (or the origin given to [`crate::parse_queries`]).
+        path: PathBuf,
+        /// Field path, e.g. `[1].receptacles[0].label`, or `(root)`/`(file)`.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+
     /// A JSON file could not be parsed.
     #[error("{path}: {message}")]
     Json {

@@ -194,13 +194,14 @@ impl QueryFile {
 /// duplicate keys, non-string variant tags and arrays where an object belongs are refused.
 ///
 /// # Errors
-/// [`ReasonError::Json`], naming `origin`, the field path (prefixed with `[i].` for arrays),
+/// [`ReasonError::QueryFile`], naming `origin`, the field path (prefixed with `[i].` for arrays),
 /// and the line and column, when the text is not a query or an array of them, or when a
 /// query fails [`ReasonQuery::validate`].
 pub fn parse_queries(text: &str, origin: &Path) -> Result<Vec<ReasonQuery>, ReasonError> {
-    let json = |field: String, message: String| ReasonError::Json {
+    let json = |field: String, message: String| ReasonError::QueryFile {
         path: origin.to_path_buf(),
-        message: format!("{field}: {message}"),
+        field,
+        message,
     };
     let located = |e: spots_core::SceneError| json(e.field, e.message);
     // Parse by shape so that errors name the real problem (an untagged enum only says
@@ -228,11 +229,12 @@ pub fn parse_queries(text: &str, origin: &Path) -> Result<Vec<ReasonQuery>, Reas
 /// Reads and validates a query file (one query or an array of them).
 ///
 /// # Errors
-/// [`ReasonError::Json`] when the file cannot be read or is larger than
+/// [`ReasonError::QueryFile`] when the file cannot be read or is larger than
 /// [`spots_core::limits::MAX_FILE_BYTES`], otherwise as [`parse_queries`].
 pub fn load_queries(path: &Path) -> Result<Vec<ReasonQuery>, ReasonError> {
-    let text = spots_core::load::read_text(path).map_err(|e| ReasonError::Json {
+    let text = spots_core::load::read_text(path).map_err(|e| ReasonError::QueryFile {
         path: path.to_path_buf(),
+        field: e.field,
         message: e.message,
     })?;
     parse_queries(&text, path)

@@ -134,21 +134,34 @@ pub fn record(
     path: &Path,
     opts: &RecordOptions,
 ) -> Result<RecordSummary, RecordError> {
+    let (pending, summary) = record_pending(run, path, opts)?;
+    pending.commit().map_err(|e| match e {
+        spots_core::SpotsError::Io { path, source } => RecordError::Io { path, source },
+        other => RecordError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(other.to_string()),
+        },
+    })?;
+    Ok(summary)
+}
+
+/// Writes the whole recording of `run` for `path` into a temporary file beside it and
+/// returns it unrenamed, so a caller writing several outputs can put them in place
+/// together ([`spots_core::output::PendingFile::commit`]); dropping it removes it.
+///
+/// # Errors
+/// As [`record`].
+pub fn record_pending(
+    run: &VerifyRun,
+    path: &Path,
+    opts: &RecordOptions,
+) -> Result<(spots_core::output::PendingFile, RecordSummary), RecordError> {
     let io = |source| RecordError::Io {
         path: path.to_path_buf(),
         source,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".spots-record-").suffix(".mcap.part");
-    // A recording is for sharing: rw-r--r-- rather than the temporary file's rw-------.
-    #[cfg(unix)]
-    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
-    let tmp = builder.tempfile_in(dir).map_err(io)?;
-    let file = tmp.as_file().try_clone().map_err(io)?;
+    let pending = spots_core::output::PendingFile::create(path).map_err(io)?;
+    let file = pending.file().try_clone().map_err(io)?;
     let (writer, mut summary) =
         write_recording(run, std::io::BufWriter::new(file), opts).map_err(|e| match e {
             RecordError::Stream(source) => io(source),
@@ -157,8 +170,7 @@ pub fn record(
     let file = writer.into_inner().map_err(|e| io(e.into_error()))?;
     file.sync_all().map_err(io)?;
     summary.bytes = file.metadata().map_err(io)?.len();
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(summary)
+    Ok((pending, summary))
 }
 
 /// Writes the recording of `run` to `writer` and returns the writer.
