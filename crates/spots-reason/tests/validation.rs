@@ -88,3 +88,57 @@ fn files_hold_one_query_or_an_array_and_errors_say_where() {
     assert!(err.to_string().contains("unknown field `colour`"), "{err}");
     assert!(err.to_string().contains("u.json"), "{err}");
 }
+
+#[test]
+fn query_files_are_parsed_as_strictly_as_scenes_and_errors_say_where() {
+    let q = |body: &str| {
+        parse_queries(body, Path::new("q.json"))
+            .expect_err(body)
+            .to_string()
+    };
+    // Duplicate keys, also in attributes (a `Value` parse kept the last silently).
+    let e = q(
+        r#"{"target": {"label": "book", "label": "mug"}, "receptacles": [{"name": "s", "label": "shelf"}]}"#,
+    );
+    assert!(
+        e.contains("q.json") && e.contains("target.label") && e.contains("duplicate key"),
+        "{e}"
+    );
+    let e = q(
+        r#"{"target": {"label": "book", "attributes": {"genre": "a", "genre": "b"}}, "receptacles": [{"name": "s", "label": "shelf"}]}"#,
+    );
+    assert!(
+        e.contains("target.attributes.genre") && e.contains("line 1 column"),
+        "{e}"
+    );
+    // An array where an object belongs.
+    let e = q(r#"{"target": [], "receptacles": [{"name": "s", "label": "shelf"}]}"#);
+    assert!(e.contains("target") && e.contains("found an array"), "{e}");
+    let e = q(r#"{"target": {"label": "book"}, "receptacles": [[]]}"#);
+    assert!(
+        e.contains("receptacles[0]") && e.contains("found an array"),
+        "{e}"
+    );
+    // Type errors name the field, line and column.
+    let e = q("{\"target\": {\"label\": 3},\n \"receptacles\": []}");
+    assert!(
+        e.contains("target.label") && e.contains("line 1 column"),
+        "{e}"
+    );
+    // Validation errors name the file, the field and the position.
+    let e = q(
+        "[{\"target\": {\"label\": \"book\"},\n  \"receptacles\": [{\"name\": \"s\", \"label\": \"\"}]}]",
+    );
+    assert!(
+        e.contains("q.json")
+            && e.contains("[0].receptacles[0].label")
+            && e.contains("line 2 column"),
+        "{e}"
+    );
+    // A long value is not echoed whole.
+    let e = q(&format!(
+        r#"{{"target": {{"label": 1, "x": "{}"}}, "receptacles": []}}"#,
+        "y".repeat(1 << 20)
+    ));
+    assert!(e.len() < 1000, "{}", e.len());
+}
