@@ -482,3 +482,21 @@ fn ctrl_c_stops_the_run_and_removes_its_temporaries() {
         .collect();
     assert_eq!(names, vec!["scene.json".to_owned()], "nothing left behind");
 }
+
+#[test]
+fn a_scene_file_past_64_mib_is_refused_before_it_is_read() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let f = d.path().join("scene.json");
+    let text = base().to_string();
+    let mut file = std::io::BufWriter::new(std::fs::File::create(&f).expect("create"));
+    file.write_all(text.as_bytes()).expect("write");
+    // Whitespace after the scene: the size alone must refuse it.
+    file.write_all(&vec![b' '; 65 << 20]).expect("write");
+    drop(file);
+    let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("scene.json") && err.contains("64 MiB"),
+        "{err}"
+    );
+}
