@@ -313,8 +313,16 @@ pub fn read_mesh(path: &Path, scale: DVec3) -> Result<(Vec<DVec3>, Vec<[u32; 3]>
         .unwrap_or_default();
     let (verts, tris) = match ext.as_str() {
         "obj" => {
-            let (models, _) = tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS)
-                .map_err(|e| format!("{}: cannot read OBJ: {e}", path.display()))?;
+            let f = std::fs::File::open(path)
+                .map_err(|e| format!("{}: cannot open: {e}", path.display()))?;
+            // Materials are never read: collision needs none, and an `mtllib` line may name
+            // any file (a device, a huge file) that must not be opened.
+            let (models, _) = tobj::load_obj_buf(
+                &mut std::io::BufReader::new(f),
+                &tobj::GPU_LOAD_OPTIONS,
+                |_| Err(tobj::LoadError::OpenFileFailed),
+            )
+            .map_err(|e| format!("{}: cannot read OBJ: {e}", path.display()))?;
             let mut verts = Vec::new();
             let mut tris = Vec::new();
             for m in models {

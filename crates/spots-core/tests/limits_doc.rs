@@ -18,7 +18,10 @@ fn the_limits_table_matches_the_code() {
         let r = row(name);
         for v in values {
             // A number may be written plainly or in e-notation (`10000` or `1e4`).
-            let alt = v.parse::<f64>().map(|x| format!("{x:e}")).unwrap_or_default();
+            let alt = v
+                .parse::<f64>()
+                .map(|x| format!("{x:e}"))
+                .unwrap_or_default();
             assert!(
                 r.contains(v.as_str()) || (!alt.is_empty() && r.contains(&alt)),
                 "{name}: {v} missing from {r}"

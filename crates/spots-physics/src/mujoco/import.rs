@@ -32,6 +32,7 @@ pub(super) fn import(
     keyframe: Option<&str>,
 ) -> Result<MjcfImport, SceneError> {
     let ferr = |m: String| SceneError::new("mjcf.file", format!("{}: {m}", file.display()));
+    utf8_xml(file, 0).map_err(|m| SceneError::new("mjcf.file", m))?;
     let mut spec = load_spec(file).map_err(ferr)?;
     let model = compile_spec(&mut spec, file).map_err(ferr)?;
     drop(spec);
@@ -229,6 +230,39 @@ pub(super) fn body_name(model: &MjModel, b: usize) -> String {
         _ if b == 0 => "world".to_owned(),
         _ => format!("body{b}"),
     }
+}
+
+/// Checks that `file` and the files it `<include>`s (at most 16 deep) are UTF-8 text:
+/// mujoco-rs reads every name and path as UTF-8 and panics on anything else.
+fn utf8_xml(file: &Path, depth: usize) -> Result<(), String> {
+    if depth > 16 {
+        return Err(format!("{}: includes nest deeper than 16", file.display()));
+    }
+    let bytes = std::fs::read(file).map_err(|e| format!("{}: cannot read: {e}", file.display()))?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        format!(
+            "{}: not UTF-8 text (byte {}); names and paths must be UTF-8",
+            file.display(),
+            e.valid_up_to()
+        )
+    })?;
+    let dir = file.parent().unwrap_or(Path::new("."));
+    for include in text.split("<include").skip(1) {
+        let tag = include.split('>').next().unwrap_or_default();
+        let Some(rest) = tag.split("file=").nth(1) else {
+            continue;
+        };
+        let mut chars = rest.trim_start().chars();
+        let Some(q) = chars.next().filter(|c| *c == '"' || *c == '\'') else {
+            continue;
+        };
+        let name: String = chars.take_while(|c| *c != q).collect();
+        let path = dir.join(name);
+        if path.is_file() {
+            utf8_xml(&path, depth + 1)?;
+        }
+    }
+    Ok(())
 }
 
 /// Parses an MJCF file into a specification.

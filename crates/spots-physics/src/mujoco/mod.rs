@@ -51,7 +51,12 @@ impl PhysicsBackend for MujocoBackend {
     }
 
     fn build_world(&self, scene: &PreparedScene) -> Result<Box<dyn PhysicsWorld>, BackendError> {
-        Ok(Box::new(MujocoWorld::new(compile(scene)?)?))
+        // mujoco-rs unwraps names as UTF-8; the import checks the files first, and this
+        // turns anything it missed into an error rather than a crash.
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            Ok(Box::new(MujocoWorld::new(compile(scene)?)?) as Box<dyn PhysicsWorld>)
+        }))
+        .unwrap_or_else(|_| Err(err("MuJoCo model holds text that is not valid UTF-8")))
     }
 
     fn import_mjcf(
@@ -60,7 +65,18 @@ impl PhysicsBackend for MujocoBackend {
         target_body: Option<&str>,
         keyframe: Option<&str>,
     ) -> Result<MjcfImport, SceneError> {
-        import::import(file, target_body, keyframe)
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            import::import(file, target_body, keyframe)
+        }))
+        .unwrap_or_else(|_| {
+            Err(SceneError::new(
+                "mjcf.file",
+                format!(
+                    "{}: MuJoCo's model of it holds a name or path that is not valid UTF-8",
+                    file.display()
+                ),
+            ))
+        })
     }
 }
 
