@@ -1,0 +1,1 @@
+<mujoco><worldbody><body name="î"><geom size="1"/></body></worldbody></mujoco>

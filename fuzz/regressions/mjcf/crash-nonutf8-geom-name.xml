@@ -1,0 +1,1 @@
+<mujoco><worldbody><geom name="ê" size="1"/></worldbody></mujoco>

@@ -1,0 +1,1 @@
+<mujoco><asset><mesh name="m" file="ê.obj"/></asset></mujoco>

@@ -1,0 +1,1 @@
+<mujoco><asset><mesh name="ê" file="a.obj"/></asset></mujoco>

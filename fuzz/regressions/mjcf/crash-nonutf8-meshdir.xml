@@ -1,0 +1,1 @@
+<mujoco><compiler meshdir="ú"/></mujoco>

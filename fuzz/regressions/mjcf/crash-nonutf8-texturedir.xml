@@ -1,0 +1,1 @@
+<mujoco><compiler texturedir="ú"/></mujoco>

@@ -1,0 +1,1 @@
+<mujoco><include file="parts/latin1.xml"/></mujoco>
