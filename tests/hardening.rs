@@ -114,6 +114,16 @@ fn bad(name: &str, scene: &serde_json::Value, field: &str, words: &str) {
     }
 }
 
+/// Verifies a scene given as text; expects exit 2 and returns the message.
+fn refused(text: &str) -> String {
+    let d = tempfile::tempdir().expect("tempdir");
+    let f = d.path().join("scene.json");
+    std::fs::write(&f, text).expect("write");
+    let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
+    assert_eq!(code, 2, "{err}");
+    err
+}
+
 fn with(f: impl Fn(&mut serde_json::Value)) -> serde_json::Value {
     let mut s = base();
     f(&mut s);
@@ -261,11 +271,7 @@ fn strict_parsing_refuses_what_serde_would_read_as_something_else() {
         "\"size\":[0.1,0.1,0.05]}",
         "\"size\":[0.1,0.1,0.05],\"type\":0}",
     );
-    let d = tempfile::tempdir().expect("tempdir");
-    let f = d.path().join("scene.json");
-    std::fs::write(&f, &text).expect("write");
-    let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
-    assert_eq!(code, 2, "{err}");
+    let err = refused(&text);
     assert!(
         err.contains("target.geometry.type") && err.contains("line 1 column"),
         "{err}"
@@ -275,9 +281,7 @@ fn strict_parsing_refuses_what_serde_would_read_as_something_else() {
         "\"label\":\"table\"",
         "\"label\":\"table\",\n\"label\":\"desk\"",
     );
-    std::fs::write(&f, &text).expect("write");
-    let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
-    assert_eq!(code, 2, "{err}");
+    let err = refused(&text);
     assert!(
         err.contains("duplicate key") && err.contains("line 2 column 1"),
         "{err}"
@@ -286,23 +290,17 @@ fn strict_parsing_refuses_what_serde_would_read_as_something_else() {
         "\"label\":\"block\"",
         "\"label\":\"block\",\"attributes\":{\"colour\":\"red\",\"colour\":\"blue\"}",
     );
-    std::fs::write(&f, &text).expect("write");
-    let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
-    assert_eq!(code, 2, "{err}");
+    let err = refused(&text);
     assert!(err.contains("target.attributes.colour"), "{err}");
     // A type error on a 1 MB string echoes at most about 100 characters of it.
     let mut s = base();
     s["objects"][0]["mass"] = json!("x".repeat(1 << 20));
-    std::fs::write(&f, s.to_string()).expect("write");
-    let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
-    assert_eq!(code, 2, "{err}");
+    let err = refused(&s.to_string());
     assert!(err.len() < 1000, "{} bytes of message", err.len());
     // Validation errors carry the position of the field too.
     let text =
         serde_json::to_string_pretty(&with(|s| s["params"]["timestep"] = json!(-1))).expect("json");
-    std::fs::write(&f, &text).expect("write");
-    let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
-    assert_eq!(code, 2, "{err}");
+    let err = refused(&text);
     assert!(
         err.contains("params.timestep") && err.contains(" at line "),
         "{err}"
