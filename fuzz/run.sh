@@ -4,7 +4,7 @@
 # fuzz/corpus/<target>/ (and its dictionary fuzz/dict/<target>.dict), and prints each
 # target's executions, coverage, crashes and hangs from afl's fuzzer_stats.
 #
-#   bash fuzz/run.sh [options] [target ...]        (default: every target)
+#   bash fuzz/run.sh [options] [target[:EXECS] ...]   (default: every target)
 #
 #   -t SECONDS   time budget per target (afl-fuzz -V); default 300 unless -e or -T is given
 #   -e EXECS     execution budget per target (afl-fuzz -E)
@@ -12,6 +12,11 @@
 #                the 10^7 campaign of docs/reliability.md is  bash fuzz/run.sh -T 10000000
 #   -r           resume: keep fuzz/out/<target>/ and continue it (default: start afresh)
 #   -n           no build (use the targets already in fuzz/target/release/)
+#
+# A target written as NAME:EXECS gets its own execution budget (afl-fuzz -E EXECS), e.g. the
+# 10^7 campaign weighted by speed (docs/reliability.md):
+#   bash fuzz/run.sh scene:3000000 query:3000000 urdf:1500000 mesh_stl:1000000 \
+#     mjcf:600000 verify_tiny:500000 mesh_obj:400000
 #
 # Limits per input, as issue #12 asks: 10 s (afl-fuzz -t 10000: a hang past that) and
 # 2 GB of address space (-m 2048: an allocation past that aborts, a crash).
@@ -30,11 +35,17 @@ while getopts "t:e:T:rnh" opt; do
     T) total="$OPTARG" ;;
     r) resume=1 ;;
     n) build=0 ;;
-    *) sed -n '2,22p' "${BASH_SOURCE[0]}"; exit 2 ;;
+    *) sed -n '2,25p' "${BASH_SOURCE[0]}"; exit 2 ;;
   esac
 done
 shift $((OPTIND - 1))
-targets=("$@")
+targets=()
+declare -A own=() # per-target execution budgets (NAME:EXECS)
+for a in "$@"; do
+  t="${a%%:*}"
+  [[ "$a" == *:* ]] && own[$t]="${a#*:}"
+  targets+=("$t")
+done
 [[ ${#targets[@]} -gt 0 ]] || targets=("${ALL[@]}")
 for t in "${targets[@]}"; do
   [[ " ${ALL[*]} " == *" $t "* ]] || { echo "fuzz/run: unknown target $t (have: ${ALL[*]})" >&2; exit 2; }
@@ -79,9 +90,11 @@ for t in "${targets[@]}"; do
   mkdir -p "$out/tmp"
   dict=()
   [[ -f "$FUZZ/dict/$t.dict" ]] && dict=(-x "$FUZZ/dict/$t.dict")
-  echo "== fuzz/run: $t (${budget[*]})"
+  b=("${budget[@]}")
+  [[ -n "${own[$t]:-}" ]] && b=(-E "${own[$t]}")
+  echo "== fuzz/run: $t (${b[*]})"
   TMPDIR="$out/tmp" cargo afl fuzz "${input[@]}" -o "$out" "${dict[@]}" \
-    -t 10000 -m 2048 "${budget[@]}" -- "$FUZZ/target/release/$t" \
+    -t 10000 -m 2048 "${b[@]}" -- "$FUZZ/target/release/$t" \
     >"$out/afl.log" 2>&1 || { echo "fuzz/run: afl-fuzz failed on $t, see $out/afl.log:" >&2; tail -20 "$out/afl.log" >&2; }
   s="$out/default/fuzzer_stats"
   row="| $t | $(stat "$s" execs_done) | $(stat "$s" execs_per_sec) | $(stat "$s" run_time) | $(stat "$s" edges_found)/$(stat "$s" total_edges) | $(stat "$s" bitmap_cvg) | $(stat "$s" corpus_count) | $(stat "$s" saved_crashes) | $(stat "$s" saved_hangs) |"

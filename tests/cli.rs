@@ -160,11 +160,7 @@ fn non_finite_number_exits_2() {
 fn non_positive_size_exits_2() {
     let mut v = base_scene();
     v["target"]["geometry"]["size"][1] = serde_json::json!(0.0);
-    expect_bad(
-        &v.to_string(),
-        "target.geometry.size[1]",
-        "must be positive",
-    );
+    expect_bad(&v.to_string(), "target.geometry.size[1]", "out of range");
 }
 
 #[test]
@@ -172,7 +168,7 @@ fn non_positive_mass_exits_2() {
     let mut v = base_scene();
     v["target"].as_object_mut().expect("obj").remove("density");
     v["target"]["mass"] = serde_json::json!(-1.0);
-    expect_bad(&v.to_string(), "target.mass", "must be positive");
+    expect_bad(&v.to_string(), "target.mass", "out of range");
 }
 
 #[test]
@@ -207,7 +203,7 @@ fn zero_quaternion_exits_2() {
     expect_bad(
         &v.to_string(),
         "target.orientations[0].quaternion",
-        "must not be zero",
+        "must have a non-zero, finite norm",
     );
 }
 

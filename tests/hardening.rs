@@ -498,3 +498,33 @@ fn a_scene_file_past_64_mib_is_refused_before_it_is_read() {
         "{err}"
     );
 }
+
+#[test]
+fn a_urdf_gets_the_same_checks_as_a_scene() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let urdf = |size: &str, xyz: &str| {
+        format!(
+            r#"<robot name="r"><link name="a"><collision><origin xyz="{xyz}" rpy="0 0 0"/>
+               <geometry><box size="{size}"/></geometry></collision></link></robot>"#
+        )
+    };
+    for (size, xyz, words) in [
+        ("nan 1 1", "0 0 0", "finite"),
+        ("-1 1 1", "0 0 0", "out of range"),
+        ("1e39 2 0.1", "0 0 0", "out of range"),
+        ("0.1 0.1 0.1", "nan 0 1e30", "finite"),
+    ] {
+        std::fs::write(d.path().join("t.urdf"), urdf(size, xyz)).expect("urdf");
+        let s = with(|s| {
+            s["target"]["geometry"] = serde_json::json!({"type": "urdf", "file": "t.urdf"})
+        });
+        let f = d.path().join("scene.json");
+        std::fs::write(&f, s.to_string()).expect("write");
+        let (code, err) = run(&["verify", f.to_str().expect("utf-8"), "--quiet"], d.path());
+        assert_eq!(code, 2, "{size} / {xyz}: {err}");
+        assert!(
+            err.contains("t.urdf") && err.contains(words),
+            "{size} / {xyz}: {err}"
+        );
+    }
+}

@@ -487,6 +487,24 @@ fn urdf_parts(
             link_pose.insert(l.name.as_str(), Pose::IDENTITY);
         }
     }
+    // A URDF's numbers get the same checks as a scene's (finite, in range): origins as
+    // poses, collision geometry as geometry.
+    let origin_ok = |o: &urdf_rs::Pose, at: String| {
+        let spec = PoseSpec {
+            position: o.xyz.0,
+            quaternion: None,
+            rpy_deg: Some(o.rpy.0.map(f64::to_degrees)),
+        };
+        crate::load::validate_pose(&spec, &at).map_err(|e| {
+            SceneError::new(
+                format!("{field}.file"),
+                format!("{}: {}: {}", path.display(), e.field, e.message),
+            )
+        })
+    };
+    for j in &robot.joints {
+        origin_ok(&j.origin, format!("joint {:?} origin", j.name))?;
+    }
     for _ in 0..robot.joints.len() {
         for j in &robot.joints {
             if let Some(parent) = link_pose.get(j.parent.link.as_str()).copied() {
@@ -535,12 +553,32 @@ fn urdf_parts(
                     }
                 }
             };
+            origin_ok(&c.origin, format!("link {:?} collision origin", l.name))?;
+            crate::load::validate_geometry(
+                &g,
+                &format!("link {:?} collision geometry", l.name),
+                dir,
+            )
+            .map_err(|e| {
+                SceneError::new(
+                    format!("{field}.file"),
+                    format!("{}: {}: {}", path.display(), e.field, e.message),
+                )
+            })?;
             let sub = convex_parts(&g, &format!("{field}(link {})", l.name), dir, cache)?;
             out.extend(sub.into_iter().map(|p| ConvexPart {
                 pose: pose.mul(&p.pose),
                 shape: p.shape,
             }));
         }
+    }
+    if out.len() > crate::limits::MAX_PARTS {
+        return Err(ferr(format!(
+            "{}: URDF has {} collision parts; the limit is {}",
+            path.display(),
+            out.len(),
+            crate::limits::MAX_PARTS
+        )));
     }
     if out.is_empty() {
         return Err(ferr(format!(

@@ -340,7 +340,7 @@ fn rotation_forms(q: Option<[f64; 4]>, rpy: Option<[f64; 3]>, f: &str) -> Result
     Ok(())
 }
 
-fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Result<(), SceneError> {
+pub(crate) fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Result<(), SceneError> {
     match g {
         Geometry::Box { size: s } => {
             for (k, v) in s.iter().enumerate() {
