@@ -157,7 +157,8 @@ fn child_path(parent: &str, seg: &str) -> String {
 
 /// What a scan is looking for.
 enum Goal<'a> {
-    Check,
+    /// Duplicate keys and tags; with `true`, also arrays where the formats want objects.
+    Check(bool),
     Locate(&'a str),
 }
 
@@ -202,7 +203,7 @@ fn scan(text: &str, goal: &Goal<'_>) -> Found {
             );
             let want_object =
                 key.as_deref().is_some_and(|k| STRUCT_KEYS.contains(&k)) || in_struct_list;
-            if want_object && b == b'[' && matches!(goal, Goal::Check) {
+            if want_object && b == b'[' && matches!(goal, Goal::Check(true)) {
                 return Found::Problem(StrictError {
                     field: path,
                     message: "expected an object `{...}`, found an array".to_owned(),
@@ -213,7 +214,7 @@ fn scan(text: &str, goal: &Goal<'_>) -> Found {
             if let Some(k) = key.as_deref()
                 && TAG_KEYS.contains(&k)
                 && b != b'"'
-                && matches!(goal, Goal::Check)
+                && matches!(goal, Goal::Check(_))
             {
                 {
                     return Found::Problem(StrictError {
@@ -290,7 +291,7 @@ fn scan(text: &str, goal: &Goal<'_>) -> Found {
                 };
                 // A long key is cut in the path (each level holds its parents' path).
                 let field = child_path(path, &format!(".{}", crate::error::truncate(&k, 100)));
-                if !keys.insert(k.clone()) && matches!(goal, Goal::Check) {
+                if !keys.insert(k.clone()) && matches!(goal, Goal::Check(_)) {
                     s.i = at;
                     let column = s.column();
                     return Found::Problem(StrictError {
@@ -348,12 +349,15 @@ fn close_value(
     }
 }
 
-/// Checks `text` for duplicate keys and non-string variant tags.
+/// Checks `text` for duplicate keys and non-string variant tags; with `formats`, also for
+/// arrays where the scene and query formats want objects ([`STRUCT_KEYS`],
+/// [`STRUCT_LIST_KEYS`]; not for other JSON, such as a result file, whose `candidates` is
+/// an array).
 ///
 /// # Errors
 /// The first problem, with its field path, line and column.
-pub fn strict_check(text: &str) -> Result<(), StrictError> {
-    match scan(text, &Goal::Check) {
+pub fn strict_check(text: &str, formats: bool) -> Result<(), StrictError> {
+    match scan(text, &Goal::Check(formats)) {
         Found::Problem(e) => Err(e),
         _ => Ok(()),
     }
@@ -371,29 +375,33 @@ pub fn locate(text: &str, field: &str) -> Option<(usize, usize)> {
 mod tests {
     use super::*;
 
+    fn strict_check_t(t: &str) -> Result<(), StrictError> {
+        strict_check(t, true)
+    }
+
     #[test]
     fn finds_duplicates_tags_and_positions() {
         let t = "{\"a\": {\"x\": 1,\n \"x\": 2}}";
-        let e = strict_check(t).unwrap_err();
+        let e = strict_check(t, true).unwrap_err();
         assert_eq!((e.field.as_str(), e.line, e.column), ("a.x", 2, 2));
         let t = r#"{"g": {"size": [1, 2], "type": 0}}"#;
-        assert_eq!(strict_check(t).unwrap_err().field, "g.type");
-        assert!(strict_check(r#"{"g": {"type": "box"}, "l": [[], {}, "a\"b"]}"#).is_ok());
+        assert_eq!(strict_check(t, true).unwrap_err().field, "g.type");
+        assert!(strict_check_t(r#"{"g": {"type": "box"}, "l": [[], {}, "a\"b"]}"#).is_ok());
         assert_eq!(
-            strict_check(r#"{"o": {"pose": []}}"#).unwrap_err().field,
+            strict_check_t(r#"{"o": {"pose": []}}"#).unwrap_err().field,
             "o.pose"
         );
-        let e = strict_check(r#"{"orientations": [{}, []]}"#).unwrap_err();
+        let e = strict_check_t(r#"{"orientations": [{}, []]}"#).unwrap_err();
         assert_eq!(e.field, "orientations[1]");
         assert!(
-            strict_check(r#"{"points": [[0, 1, 2]], "pose": {"position": [0, 0, 0]}}"#).is_ok()
+            strict_check_t(r#"{"points": [[0, 1, 2]], "pose": {"position": [0, 0, 0]}}"#).is_ok()
         );
         let t = "{\"objects\": [\n  {\"name\": \"a\"},\n  {\"pose\": {\"position\": [0, 1e400]}}]}";
         assert_eq!(locate(t, "objects[1].pose.position[1]"), Some((3, 29)));
         assert_eq!(locate(t, "objects[0].name"), Some((2, 12)));
         assert_eq!(locate(t, "objects[2]"), None);
         // Malformed text and deep nesting end quietly, without recursion.
-        assert!(strict_check("{\"a\": [1, 2").is_ok());
-        assert!(strict_check(&"[".repeat(1_000_000)).is_ok());
+        assert!(strict_check_t("{\"a\": [1, 2").is_ok());
+        assert!(strict_check_t(&"[".repeat(1_000_000)).is_ok());
     }
 }

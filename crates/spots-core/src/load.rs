@@ -68,7 +68,16 @@ pub fn read_text(path: &Path) -> Result<String, SceneError> {
 /// Malformed JSON, wrong types, unknown fields, duplicate keys, integer variant tags and
 /// text longer than [`limits::MAX_FILE_BYTES`].
 pub fn parse_scene(text: &str) -> Result<Scene, SceneError> {
-    parse_json(text)
+    parse_format(text)
+}
+
+/// Parses a scene- or query-format type from JSON as [`parse_json`] does, and also refuses
+/// an array where the formats want an object (`"pose": []`).
+///
+/// # Errors
+/// As [`parse_json`].
+pub fn parse_format<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
+    parse_strict(text, true)
 }
 
 /// Parses any serde type from JSON, naming the JSON path on error.
@@ -76,6 +85,13 @@ pub fn parse_scene(text: &str) -> Result<Scene, SceneError> {
 /// # Errors
 /// Malformed JSON, wrong types and unknown fields.
 pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
+    parse_strict(text, false)
+}
+
+fn parse_strict<T: serde::de::DeserializeOwned>(
+    text: &str,
+    formats: bool,
+) -> Result<T, SceneError> {
     if text.len() as u64 > limits::MAX_FILE_BYTES {
         return Err(SceneError::new(
             "(root)",
@@ -86,7 +102,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, Scene
             ),
         ));
     }
-    crate::json::strict_check(text).map_err(|e| {
+    crate::json::strict_check(text, formats).map_err(|e| {
         let field = if e.field == "." {
             "(root)".to_owned()
         } else {

@@ -475,7 +475,7 @@ pub fn fit_upright(
         viewpoint: viewpoint.map(DVec3::from_array),
     };
     detached(py, move || {
-        let g: Geometry = spots_core::load::parse_json(&geometry)
+        let g: Geometry = spots_core::load::parse_format(&geometry)
             .map_err(|e| Failure::input(format!("geometry.{}", e.field), e.message))?;
         let parts = convex_parts(&g, "geometry", &base_dir, &mut MeshCache::default())?;
         if parts

@@ -208,9 +208,9 @@ pub fn parse_queries(text: &str, origin: &Path) -> Result<Vec<ReasonQuery>, Reas
     // "did not match any variant").
     let many = text.trim_start().starts_with('[');
     let queries = if many {
-        spots_core::load::parse_json::<Vec<ReasonQuery>>(text).map_err(located)?
+        spots_core::load::parse_format::<Vec<ReasonQuery>>(text).map_err(located)?
     } else {
-        vec![spots_core::load::parse_json::<ReasonQuery>(text).map_err(located)?]
+        vec![spots_core::load::parse_format::<ReasonQuery>(text).map_err(located)?]
     };
     for (i, q) in queries.iter().enumerate() {
         q.validate().map_err(|e| match e {
