@@ -18,13 +18,14 @@ pub struct SceneError {
 impl SceneError {
     /// A new error for `field`.
     ///
-    /// Field and message are cut to about [`MAX_ECHO`] characters each (keeping the end,
-    /// where a position is), so an error never echoes a megabyte of the user's input.
+    /// The field is cut to about [`MAX_ECHO`] characters and the message to 20 times that
+    /// (keeping the end, where a position is), so an error never echoes a megabyte of the
+    /// user's input; a parse error, which quotes the bad value, is cut to 3 times.
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
         Self {
             file: None,
             field: truncate(&field.into(), MAX_ECHO),
-            message: truncate(&message.into(), 3 * MAX_ECHO),
+            message: truncate(&message.into(), 20 * MAX_ECHO),
         }
     }
 

@@ -124,6 +124,8 @@ fn parse_strict<T: serde::de::DeserializeOwned>(
         } else {
             inner.to_string()
         };
+        // serde quotes the bad value itself: keep about 100 characters of it.
+        let message = crate::error::truncate(&message, 3 * crate::error::MAX_ECHO);
         SceneError::new(field, message)
     })
 }
