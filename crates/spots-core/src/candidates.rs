@@ -58,7 +58,8 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
         points.extend(p.iter().map(|p| (*p, None)));
     }
     if let Some(g) = &spec.grid {
-        let n = |k: usize| ((g.max[k] - g.min[k]) / g.spacing + 1e-9).floor() as usize + 1;
+        // Validation bounded the count (`limits::MAX_CANDIDATES`), so these fit a usize.
+        let n = |k: usize| g.points_per_axis()[k] as usize;
         for i in 0..n(0) {
             for j in 0..n(1) {
                 for k in 0..n(2) {

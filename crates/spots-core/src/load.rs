@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use crate::error::SceneError;
 use crate::limits::{self, count, in_range};
 use crate::scene::{
-    CandidateSpec, Criterion, FORMAT_VERSION, Geometry, MeshCollision, Object, OrientationSpec,
-    Params, PoseSpec, Scene, Target,
+    CandidateSpec, Criterion, FORMAT_VERSION, Geometry, GridSpec, MeshCollision, Object,
+    OrientationSpec, Params, PoseSpec, Scene, Target,
 };
 
 /// A scene with the directory its relative paths resolve against.
@@ -496,11 +496,8 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
                 ));
             }
         }
-        let n: f64 = (0..3)
-            .map(|k| ((g.max[k] - g.min[k]) / g.spacing).floor() + 1.0)
-            .product();
         count(
-            n,
+            g.point_count(),
             limits::MAX_CANDIDATES,
             "candidates.grid.spacing",
             "the grid's point count",
@@ -543,13 +540,11 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
         }
     }
     // Points and grids are counted here; `on` surfaces once they are ray-cast.
-    let points = c.points.as_ref().map(|p| p.len() as f64).or_else(|| {
-        c.grid.as_ref().map(|g| {
-            (0..3)
-                .map(|k| ((g.max[k] - g.min[k]) / g.spacing).floor() + 1.0)
-                .product()
-        })
-    });
+    let points = c
+        .points
+        .as_ref()
+        .map(|p| p.len() as f64)
+        .or_else(|| c.grid.as_ref().map(GridSpec::point_count));
     if let Some(points) = points {
         let (o, y) = (
             scene.target.orientations.len(),

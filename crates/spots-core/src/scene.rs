@@ -399,6 +399,19 @@ pub struct GridSpec {
     pub spacing: f64,
 }
 
+impl GridSpec {
+    /// Points along x, y and z (as floats, so a zero or subnormal spacing gives infinity, not
+    /// an overflow): every `min + i * spacing` up to `max`, with a nanometre of slack.
+    pub fn points_per_axis(&self) -> [f64; 3] {
+        std::array::from_fn(|k| ((self.max[k] - self.min[k]) / self.spacing + 1e-9).floor() + 1.0)
+    }
+
+    /// The total number of grid points.
+    pub fn point_count(&self) -> f64 {
+        self.points_per_axis().iter().product()
+    }
+}
+
 /// Parameters. Every field is optional; defaults are documented per field.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]

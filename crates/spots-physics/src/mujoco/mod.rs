@@ -56,7 +56,12 @@ impl PhysicsBackend for MujocoBackend {
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             Ok(Box::new(MujocoWorld::new(compile(scene)?)?) as Box<dyn PhysicsWorld>)
         }))
-        .unwrap_or_else(|_| Err(err("MuJoCo model holds text that is not valid UTF-8")))
+        .unwrap_or_else(|_| {
+            Err(err(
+                "building the MuJoCo model panicked (a bug in SPOTS or mujoco-rs; please report \
+                 it with the scene)",
+            ))
+        })
     }
 
     fn import_mjcf(
@@ -72,7 +77,8 @@ impl PhysicsBackend for MujocoBackend {
             Err(SceneError::new(
                 "mjcf.file",
                 format!(
-                    "{}: MuJoCo's model of it holds a name or path that is not valid UTF-8",
+                    "{}: reading the model panicked inside mujoco-rs (a name or path it \
+                     could not read; please report it with the file)",
                     file.display()
                 ),
             ))
