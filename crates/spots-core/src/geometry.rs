@@ -489,18 +489,14 @@ fn urdf_parts(
     }
     // A URDF's numbers get the same checks as a scene's (finite, in range): origins as
     // poses, collision geometry as geometry.
+    let in_urdf = |e: SceneError| ferr(format!("{}: {}: {}", path.display(), e.field, e.message));
     let origin_ok = |o: &urdf_rs::Pose, at: String| {
         let spec = PoseSpec {
             position: o.xyz.0,
             quaternion: None,
             rpy_deg: Some(o.rpy.0.map(f64::to_degrees)),
         };
-        crate::load::validate_pose(&spec, &at).map_err(|e| {
-            SceneError::new(
-                format!("{field}.file"),
-                format!("{}: {}: {}", path.display(), e.field, e.message),
-            )
-        })
+        crate::load::validate_pose(&spec, &at).map_err(in_urdf)
     };
     for j in &robot.joints {
         origin_ok(&j.origin, format!("joint {:?} origin", j.name))?;
@@ -559,12 +555,7 @@ fn urdf_parts(
                 &format!("link {:?} collision geometry", l.name),
                 dir,
             )
-            .map_err(|e| {
-                SceneError::new(
-                    format!("{field}.file"),
-                    format!("{}: {}: {}", path.display(), e.field, e.message),
-                )
-            })?;
+            .map_err(in_urdf)?;
             let sub = convex_parts(&g, &format!("{field}(link {})", l.name), dir, cache)?;
             out.extend(sub.into_iter().map(|p| ConvexPart {
                 pose: pose.mul(&p.pose),
