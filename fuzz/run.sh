@@ -21,8 +21,9 @@
 # Limits per input, as issue #12 asks: 10 s (afl-fuzz -t 10000: a hang past that) and
 # 2 GB of address space (-m 2048: an allocation past that aborts, a crash).
 # Output: fuzz/out/<target>/default/{crashes,hangs,queue,fuzzer_stats}; the summary table is
-# also written to fuzz/out/summary.md. Targets: scene query mjcf urdf mesh_obj mesh_stl
-# verify_tiny. Run `bash fuzz/setup.sh` once first.
+# also written to fuzz/out/summary.md (or $FUZZ_SUMMARY). FUZZ_BIN: run the targets from
+# that folder instead of fuzz/target/release/ (a frozen copy, so that builds do not touch
+# them). Targets: scene query mjcf urdf mesh_obj mesh_stl verify_tiny. Run `bash fuzz/setup.sh` once first.
 set -euo pipefail
 FUZZ="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ALL=(scene query mjcf urdf mesh_obj mesh_stl verify_tiny)
@@ -35,7 +36,7 @@ while getopts "t:e:T:rnh" opt; do
     T) total="$OPTARG" ;;
     r) resume=1 ;;
     n) build=0 ;;
-    *) sed -n '2,25p' "${BASH_SOURCE[0]}"; exit 2 ;;
+    *) sed -n '2,26p' "${BASH_SOURCE[0]}"; exit 2 ;;
   esac
 done
 shift $((OPTIND - 1))
@@ -73,7 +74,7 @@ stat() { # stat FILE KEY
 }
 
 mkdir -p "$FUZZ/out"
-summary="$FUZZ/out/summary.md"
+summary="${FUZZ_SUMMARY:-$FUZZ/out/summary.md}" # FUZZ_SUMMARY: for two runs side by side
 {
   echo "| target | executions | execs/s | run time (s) | edges found | bitmap_cvg | corpus | crashes | hangs |"
   echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|"
@@ -94,7 +95,7 @@ for t in "${targets[@]}"; do
   [[ -n "${own[$t]:-}" ]] && b=(-E "${own[$t]}")
   echo "== fuzz/run: $t (${b[*]})"
   TMPDIR="$out/tmp" cargo afl fuzz "${input[@]}" -o "$out" "${dict[@]}" \
-    -t 10000 -m 2048 "${b[@]}" -- "$FUZZ/target/release/$t" \
+    -t 10000 -m 2048 "${b[@]}" -- "${FUZZ_BIN:-$FUZZ/target/release}/$t" \
     >"$out/afl.log" 2>&1 || { echo "fuzz/run: afl-fuzz failed on $t, see $out/afl.log:" >&2; tail -20 "$out/afl.log" >&2; }
   s="$out/default/fuzzer_stats"
   row="| $t | $(stat "$s" execs_done) | $(stat "$s" execs_per_sec) | $(stat "$s" run_time) | $(stat "$s" edges_found)/$(stat "$s" total_edges) | $(stat "$s" bitmap_cvg) | $(stat "$s" corpus_count) | $(stat "$s" saved_crashes) | $(stat "$s" saved_hangs) |"

@@ -17,6 +17,10 @@ pub struct ReasonArgs {
     /// Which reasoner: embedded, llm (falls back to embedded with a warning), llm-strict.
     #[arg(long, default_value = "embedded")]
     pub reasoner: String,
+    /// Write the answers (the JSON otherwise printed) to this file, atomically, and print
+    /// one line per query instead: its index, its `id` and the best receptacle.
+    #[arg(long, value_name = "OUT")]
+    pub json: Option<PathBuf>,
     #[command(flatten)]
     pub llm: LlmArgs,
 }
@@ -80,21 +84,56 @@ pub fn run(a: &ReasonArgs) -> Result<(), CliError> {
         .map_err(reason_error)?
         .ok_or_else(|| CliError::input(anyhow::anyhow!("--reasoner: none ranks nothing")))?;
     let mut answers = Vec::with_capacity(queries.len());
-    for q in &queries {
-        let r = reasoner.rank(q).map_err(reason_error)?;
+    let many = queries.len() > 1 || is_array(&a.query);
+    for (i, q) in queries.iter().enumerate() {
+        let r = spots_reason::answer(reasoner.as_ref(), q).map_err(reason_error)?;
         for w in &r.warnings {
-            eprintln!("warning: {w}");
+            eprintln!("warning: {}: {w}", query_name(many, i, q.id.as_deref()));
         }
         answers.push(r);
     }
-    let text = if answers.len() == 1 && !is_array(&a.query) {
-        serde_json::to_string_pretty(&answers[0])
-    } else {
+    let text = if many {
         serde_json::to_string_pretty(&answers)
+    } else {
+        serde_json::to_string_pretty(&answers[0])
     }
     .context("serialising the ranking")
     .map_err(CliError::runtime)?;
-    crate::print_out(&format!("{text}\n"))
+    let Some(out) = &a.json else {
+        return crate::print_out(&format!("{text}\n"));
+    };
+    spots_core::output::write_atomic(out, format!("{text}\n").as_bytes())?;
+    let mut lines = String::new();
+    for (i, (q, r)) in queries.iter().zip(&answers).enumerate() {
+        let best = r.best().map_or_else(
+            || "-".to_owned(),
+            |b| format!("{} ({:.3})", b.name, b.score),
+        );
+        lines.push_str(&format!(
+            "{}: {} -> {best}\n",
+            query_name(many, i, q.id.as_deref()),
+            q.target.label
+        ));
+    }
+    lines.push_str(&format!(
+        "wrote {} answer{} to {}\n",
+        answers.len(),
+        if answers.len() == 1 { "" } else { "s" },
+        out.display()
+    ));
+    crate::print_out(&lines)
+}
+
+/// How messages name a query: `query [2] (id "kitchen-7")`, or `query` for a file of one.
+fn query_name(many: bool, index: usize, id: Option<&str>) -> String {
+    let mut s = String::from("query");
+    if many {
+        s.push_str(&format!(" [{index}]"));
+    }
+    if let Some(id) = id {
+        s.push_str(&format!(" (id {id:?})"));
+    }
+    s
 }
 
 fn is_array(path: &std::path::Path) -> bool {

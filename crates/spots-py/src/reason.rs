@@ -66,7 +66,7 @@ pub fn reason_json(
         let r = reasoner_for(&name, &llm)?;
         queries
             .iter()
-            .map(|q| r.rank(q).map_err(Failure::from))
+            .map(|q| spots_reason::answer(r.as_ref(), q).map_err(Failure::from))
             .collect()
     })?;
     rankings

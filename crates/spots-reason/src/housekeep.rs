@@ -75,6 +75,7 @@ pub struct HousekeepOptions {
 /// labelled as in the data, with the room as an attribute of each; no instruction.
 pub fn housekeep_query(object: &str, room: &str, receptacles: &[&str]) -> ReasonQuery {
     ReasonQuery {
+        id: None,
         target: ObjectDesc::new(object),
         receptacles: receptacles
             .iter()

@@ -15,6 +15,7 @@
 //!
 //! let reasoner = EmbeddedReasoner::new()?; // finds the installed all-MiniLM-L6-v2
 //! let query = ReasonQuery {
+//!     id: None,
 //!     target: ObjectDesc::new("book"),
 //!     receptacles: vec![Receptacle::new("a", "bookshelf"), Receptacle::new("b", "desk")],
 //!     instruction: String::new(),
@@ -53,7 +54,7 @@ pub use llm::{
 pub use query::{
     ObjectDesc, QueryFile, ReasonQuery, Receptacle, load_queries, parse_queries, query_file_schema,
 };
-pub use ranking::{RankedReceptacle, Ranking, TokenUsage};
+pub use ranking::{RankedReceptacle, Ranking, TokenUsage, answer};
 
 /// Something that ranks the receptacles of a query.
 ///

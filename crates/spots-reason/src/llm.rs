@@ -1002,6 +1002,7 @@ mod tests {
 
     fn query() -> ReasonQuery {
         ReasonQuery {
+            id: None,
             target: ObjectDesc::new("book"),
             receptacles: vec![
                 Receptacle::new("shelf", "bookshelf"),

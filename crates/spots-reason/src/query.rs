@@ -90,6 +90,11 @@ impl Receptacle {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ReasonQuery {
+    /// An optional name for the query, echoed in its answer ([`crate::Ranking::id`]) so that
+    /// answers to a file of queries can be matched to them; printable, 1 to 256 characters.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(length(min = 1, max = 256))]
+    pub id: Option<String>,
     /// The object to place.
     pub target: ObjectDesc,
     /// The candidate receptacles; at least one, names unique.
@@ -104,10 +109,14 @@ impl ReasonQuery {
     /// Checks the query and returns the first problem, naming its field path.
     ///
     /// # Errors
-    /// [`ReasonError::InvalidQuery`] when the receptacle list is empty, a name is empty or
+    /// [`ReasonError::InvalidQuery`] when the `id` is empty, longer than 256 characters or
+    /// holds a control character, when the receptacle list is empty, a name is empty or
     /// duplicated, a label is empty, or an attribute key is empty. The error's `path` is e.g.
     /// `receptacles[2].name`.
     pub fn validate(&self) -> Result<(), ReasonError> {
+        if let Some(id) = &self.id {
+            check_id(id)?;
+        }
         check_object(&self.target, "target")?;
         if self.receptacles.is_empty() {
             return Err(ReasonError::invalid(
@@ -148,6 +157,29 @@ impl ReasonQuery {
     pub fn receptacle(&self, name: &str) -> Option<&Receptacle> {
         self.receptacles.iter().find(|r| r.name == name)
     }
+}
+
+/// The longest query `id`, in characters.
+pub const MAX_ID_CHARS: usize = 256;
+
+fn check_id(id: &str) -> Result<(), ReasonError> {
+    if id.trim().is_empty() {
+        return Err(ReasonError::invalid("id", "id is empty"));
+    }
+    let n = id.chars().count();
+    if n > MAX_ID_CHARS {
+        return Err(ReasonError::invalid(
+            "id",
+            format!("id is {n} characters long; at most {MAX_ID_CHARS} are allowed"),
+        ));
+    }
+    if id.chars().any(char::is_control) {
+        return Err(ReasonError::invalid(
+            "id",
+            "id holds a control character; use printable text",
+        ));
+    }
+    Ok(())
 }
 
 fn check_object(o: &ObjectDesc, at: &str) -> Result<(), ReasonError> {

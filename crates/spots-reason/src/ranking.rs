@@ -41,6 +41,10 @@ pub struct RankedReceptacle {
 /// Every receptacle of a query, ranked best first.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Ranking {
+    /// The query's `id` ([`crate::ReasonQuery::id`]), when it has one and was answered with
+    /// [`answer`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<String>,
     /// Which reasoner produced it ("embedded", "llm:gpt-4o-mini", ...).
     pub reasoner: String,
     /// All receptacles, best first; equal scores are ordered by name.
@@ -64,6 +68,7 @@ impl Ranking {
     pub fn new(reasoner: impl Into<String>, mut entries: Vec<RankedReceptacle>) -> Self {
         sort_ranked(&mut entries);
         Self {
+            id: None,
             reasoner: reasoner.into(),
             ranked: entries,
             tokens: TokenUsage::default(),
@@ -82,6 +87,19 @@ impl Ranking {
     pub fn names(&self) -> Vec<&str> {
         self.ranked.iter().map(|r| r.name.as_str()).collect()
     }
+}
+
+/// Ranks `query` with `reasoner` and echoes the query's `id` in the answer.
+///
+/// # Errors
+/// The reasoner's own.
+pub fn answer(
+    reasoner: &dyn crate::Reasoner,
+    query: &crate::ReasonQuery,
+) -> Result<Ranking, crate::ReasonError> {
+    let mut r = reasoner.rank(query)?;
+    r.id.clone_from(&query.id);
+    Ok(r)
 }
 
 /// Sorts best first: higher score first (NaN last), then by name.

@@ -61,6 +61,7 @@ pub fn query_from(
         attributes: o.attributes.clone(),
     };
     ReasonQuery {
+        id: None,
         target: desc(target),
         receptacles: receptacles
             .iter()

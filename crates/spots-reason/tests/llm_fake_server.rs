@@ -196,6 +196,7 @@ async fn write_answer(sock: &mut tokio::net::TcpStream, answer: Answer) -> std::
 
 fn query() -> ReasonQuery {
     ReasonQuery {
+        id: None,
         target: ObjectDesc::new("book").with("genre", "novel"),
         receptacles: vec![
             Receptacle::new("lower", "shelf tier").holding(ObjectDesc::new("book")),

@@ -6,6 +6,7 @@ use spots_reason::{ObjectDesc, ReasonError, ReasonQuery, Receptacle, parse_queri
 
 fn base() -> ReasonQuery {
     ReasonQuery {
+        id: None,
         target: ObjectDesc::new("apple"),
         receptacles: vec![
             Receptacle::new("a", "shelf tier"),
