@@ -8,9 +8,11 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use crate::criteria::{CRITERIA, Criterion, criteria_in, normalise};
 use crate::embed::Embedder;
+use crate::household::{HouseholdPrior, PriorState};
 use crate::{
     ObjectDesc, RankedReceptacle, Ranking, ReasonError, ReasonQuery, Reasoner, Receptacle,
 };
@@ -32,40 +34,65 @@ const CONTENT_TOP_K: usize = 2;
 const INSTRUCTION_WEIGHT: f64 = 0.5;
 /// Weight of plain relatedness when a criterion decides (it only breaks near-ties).
 const TIEBREAK_WEIGHT: f64 = 0.1;
+/// Weight of the household prior (a vote share in [0, 1]) in a receptacle's label score.
+const PRIOR_WEIGHT: f64 = 3.0;
 
 /// The default reasoner: sentence embeddings plus attribute matching. See the module docs.
 ///
 /// It owns its model and an embedding cache, so repeated labels cost nothing; it is
 /// `Send + Sync` and can be shared between threads.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct EmbeddedReasoner {
-    embedder: Embedder,
+    embedder: Arc<Embedder>,
+    prior: Option<Arc<PriorState>>,
 }
 
 impl EmbeddedReasoner {
-    /// Loads the model from the default location (see [`crate::find_model_dir`]).
+    /// Loads the model from the default location (see [`crate::find_model_dir`]), with the
+    /// built-in household prior ([`HouseholdPrior::builtin`]).
     ///
     /// # Errors
     /// [`ReasonError::ModelMissing`], naming the install command, when the files are absent.
     pub fn new() -> Result<Self, ReasonError> {
-        Ok(Self {
-            embedder: Embedder::from_default_location()?,
-        })
+        Self::with_embedder(Embedder::from_default_location()?)
     }
 
-    /// Loads the model from a folder holding `model.safetensors`, `tokenizer.json` and `config.json`.
+    /// Loads the model from a folder holding `model.safetensors`, `tokenizer.json` and
+    /// `config.json`, with the built-in household prior.
     ///
     /// # Errors
     /// As [`Embedder::load`].
     pub fn from_dir(dir: &Path) -> Result<Self, ReasonError> {
+        Self::with_embedder(Embedder::load(dir)?)
+    }
+
+    /// Wraps an already loaded embedder, with the built-in household prior.
+    ///
+    /// # Errors
+    /// [`ReasonError::Json`] if the built-in prior is malformed (a build error, checked by
+    /// the crate's tests).
+    pub fn with_embedder(embedder: Embedder) -> Result<Self, ReasonError> {
         Ok(Self {
-            embedder: Embedder::load(dir)?,
+            embedder: Arc::new(embedder),
+            prior: Some(Arc::new(PriorState::new(Arc::new(
+                HouseholdPrior::builtin()?,
+            )))),
         })
     }
 
-    /// Wraps an already loaded embedder.
-    pub fn with_embedder(embedder: Embedder) -> Self {
-        Self { embedder }
+    /// The same reasoner (sharing its model and cache) with another household prior, or
+    /// none: `with_household(None)` ranks by the labels and contents alone.
+    #[must_use]
+    pub fn with_household(&self, prior: Option<HouseholdPrior>) -> Self {
+        Self {
+            embedder: Arc::clone(&self.embedder),
+            prior: prior.map(|p| Arc::new(PriorState::new(Arc::new(p)))),
+        }
+    }
+
+    /// The household prior in use, if any.
+    pub fn household(&self) -> Option<&HouseholdPrior> {
+        self.prior.as_deref().map(|p| p.table.as_ref())
     }
 
     /// The embedder (and its cache) this reasoner uses.
@@ -73,22 +100,65 @@ impl EmbeddedReasoner {
         &self.embedder
     }
 
+    /// The similarity of the target to each object of the household prior (cosine of their
+    /// "Where do you keep ..." questions), when the prior knows every receptacle of the query.
+    fn prior_similarities(
+        &self,
+        target_text: &str,
+        query: &ReasonQuery,
+    ) -> Result<Option<(&PriorState, Vec<f64>)>, ReasonError> {
+        let Some(state) = self.prior.as_deref() else {
+            return Ok(None);
+        };
+        if !query
+            .receptacles
+            .iter()
+            .all(|r| state.table.knows(room_of(r), &r.label))
+        {
+            return Ok(None);
+        }
+        let questions = match state.questions.get() {
+            Some(q) => q,
+            None => {
+                let mut q = Vec::with_capacity(state.table.objects().len());
+                for o in state.table.objects() {
+                    q.push(self.embedder.embed(&question(o))?);
+                }
+                state.questions.get_or_init(|| q)
+            }
+        };
+        let t = self.embedder.embed(&question(target_text))?;
+        Ok(Some((
+            state,
+            questions.iter().map(|q| crate::cosine(&t, q)).collect(),
+        )))
+    }
+
     /// Semantic relatedness of `target` to receptacle `r`, with a rationale.
-    fn relatedness(&self, target_text: &str, r: &Receptacle) -> Result<(f64, String), ReasonError> {
+    fn relatedness(
+        &self,
+        target_text: &str,
+        r: &Receptacle,
+        prior: Option<&(&PriorState, Vec<f64>)>,
+    ) -> Result<(f64, String), ReasonError> {
         let place = receptacle_text(r);
         let fit = self
             .embedder
             .similarity(&question(target_text), &answer(&place, room_of(r)))?;
         let storage = self.embedder.similarity(&place, STORAGE_PROBE)?;
-        let label = fit + STORAGE_WEIGHT * storage;
+        let mut label = fit + STORAGE_WEIGHT * storage;
+        let mut label_why = format!(
+            "{target_text:?} kept in {:?}: {fit:.2}; storage {storage:.2}",
+            r.label
+        );
+        if let Some((p, nearest)) =
+            prior.and_then(|(state, sims)| state.table.prior(sims, room_of(r), &r.label))
+        {
+            label += PRIOR_WEIGHT * p;
+            label_why.push_str(&format!("; household votes {p:.2} (nearest: {nearest:?})"));
+        }
         if r.contents.is_empty() {
-            return Ok((
-                label,
-                format!(
-                    "{target_text:?} kept in {:?}: {fit:.2}; storage {storage:.2}",
-                    r.label
-                ),
-            ));
+            return Ok((label, label_why));
         }
         let mut sims = Vec::with_capacity(r.contents.len());
         for c in &r.contents {
@@ -104,10 +174,7 @@ impl EmbeddedReasoner {
         let score = LABEL_WEIGHT * label + (1.0 - LABEL_WEIGHT) * contents;
         Ok((
             score,
-            format!(
-                "{target_text:?} kept in {:?}: {fit:.2}; closest content {:?}: {:.2}",
-                r.label, best.1, best.0
-            ),
+            format!("{label_why}; closest content {:?}: {:.2}", best.1, best.0),
         ))
     }
 
@@ -241,9 +308,10 @@ impl Reasoner for EmbeddedReasoner {
         let target_text = object_text(&query.target);
         let mut warnings = Vec::new();
 
+        let prior = self.prior_similarities(&target_text, query)?;
         let mut related = Vec::with_capacity(query.receptacles.len());
         for r in &query.receptacles {
-            related.push(self.relatedness(&target_text, r)?);
+            related.push(self.relatedness(&target_text, r, prior.as_ref())?);
         }
 
         // Criteria named by the instruction, each with the target's value for it. A target

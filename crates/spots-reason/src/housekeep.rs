@@ -85,18 +85,29 @@ pub fn housekeep_query(object: &str, room: &str, receptacles: &[&str]) -> Reason
     }
 }
 
-/// Average precision of `ranked` (best first) against the set `relevant`; 0 when it is empty.
-pub fn average_precision(ranked: &[&str], relevant: &HashSet<&str>) -> f64 {
+/// Average precision of `ranked` (`(name, score)`, best first) against the set `relevant`,
+/// as scikit-learn's `average_precision_score` computes it (Housekeep's own evaluation):
+/// receptacles with equal scores form one threshold, so a tie between a relevant and an
+/// irrelevant receptacle costs the same whichever name sorts first. 0 when `relevant` is
+/// empty.
+pub fn average_precision(ranked: &[(&str, f64)], relevant: &HashSet<&str>) -> f64 {
     if relevant.is_empty() {
         return 0.0;
     }
     let mut hits = 0usize;
     let mut sum = 0.0;
-    for (k, name) in ranked.iter().enumerate() {
-        if relevant.contains(name) {
-            hits += 1;
-            sum += hits as f64 / (k + 1) as f64;
+    let mut k = 0;
+    while k < ranked.len() {
+        // One threshold: every entry with this score (`ranked` is sorted best first).
+        let mut end = k;
+        let mut new_hits = 0usize;
+        while end < ranked.len() && ranked[end].1.total_cmp(&ranked[k].1).is_eq() {
+            new_hits += usize::from(relevant.contains(ranked[end].0));
+            end += 1;
         }
+        hits += new_hits;
+        sum += new_hits as f64 * hits as f64 / end as f64;
+        k = end;
     }
     sum / relevant.len() as f64
 }
@@ -118,14 +129,64 @@ pub fn housekeep_map_with(
     reasoner: &dyn Reasoner,
     options: &HousekeepOptions,
 ) -> Result<HousekeepReport, ReasonError> {
+    let data = read_dataset(path)?;
+    score(&data, options, reasoner.name(), |_| reasoner)
+}
+
+/// Scores the embedded reasoner on objects its household prior has not seen: the objects are
+/// split into `folds` groups (object `i` in group `i % folds`), and each group is ranked by
+/// `reasoner` with its prior minus that group's objects (k-fold cross-validation by object).
+/// Without a prior this is [`housekeep_map_with`].
+///
+/// # Errors
+/// As [`housekeep_map`]; [`ReasonError::InvalidQuery`] at `folds` when it is below 2.
+pub fn housekeep_map_folds(
+    path: &Path,
+    reasoner: &crate::EmbeddedReasoner,
+    folds: usize,
+    options: &HousekeepOptions,
+) -> Result<HousekeepReport, ReasonError> {
+    if folds < 2 {
+        return Err(ReasonError::invalid("folds", "at least 2 folds are needed"));
+    }
+    let data = read_dataset(path)?;
+    let Some(prior) = reasoner.household() else {
+        return score(&data, options, reasoner.name(), |_| reasoner);
+    };
+    let fold_reasoners: Vec<crate::EmbeddedReasoner> = (0..folds)
+        .map(|f| {
+            let held: HashSet<&str> = data
+                .objects
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % folds == f)
+                .map(|(_, o)| o.object.as_str())
+                .collect();
+            reasoner.with_household(Some(prior.without(&held)))
+        })
+        .collect();
+    let name = format!("{} ({folds}-fold by object)", reasoner.name());
+    score(&data, options, &name, |i| &fold_reasoners[i % folds])
+}
+
+fn read_dataset(path: &Path) -> Result<Dataset, ReasonError> {
     let text = std::fs::read_to_string(path).map_err(|source| ReasonError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    let data: Dataset = serde_json::from_str(&text).map_err(|e| ReasonError::Json {
+    serde_json::from_str(&text).map_err(|e| ReasonError::Json {
         path: path.to_path_buf(),
         message: e.to_string(),
-    })?;
+    })
+}
+
+/// Scores every `stride`-th object, object `i` ranked by `reasoner_for(i)`.
+fn score<'r>(
+    data: &Dataset,
+    options: &HousekeepOptions,
+    name: &str,
+    reasoner_for: impl Fn(usize) -> &'r dyn Reasoner,
+) -> Result<HousekeepReport, ReasonError> {
     let stride = options.stride.max(1);
     let start = Instant::now();
     let mut tokens = crate::TokenUsage::default();
@@ -134,8 +195,9 @@ pub fn housekeep_map_with(
     let mut without = 0usize;
     let mut objects = 0usize;
     let mut rooms: BTreeMap<String, (f64, usize)> = BTreeMap::new();
-    for o in data.objects.iter().step_by(stride) {
+    for (i, o) in data.objects.iter().enumerate().step_by(stride) {
         objects += 1;
+        let reasoner = reasoner_for(i);
         for (room, votes) in &o.rooms {
             let relevant: HashSet<&str> = votes
                 .iter()
@@ -149,7 +211,12 @@ pub fn housekeep_map_with(
             let names: Vec<&str> = votes.iter().map(|v| v.receptacle.as_str()).collect();
             let ranking = reasoner.rank(&housekeep_query(&o.object, room, &names))?;
             tokens += ranking.tokens;
-            let ap = average_precision(&ranking.names(), &relevant);
+            let scored: Vec<(&str, f64)> = ranking
+                .ranked
+                .iter()
+                .map(|r| (r.name.as_str(), r.score))
+                .collect();
+            let ap = average_precision(&scored, &relevant);
             sum += ap;
             pairs += 1;
             let e = rooms.entry(room.clone()).or_default();
@@ -159,7 +226,7 @@ pub fn housekeep_map_with(
     }
     let elapsed: Duration = start.elapsed();
     Ok(HousekeepReport {
-        reasoner: reasoner.name().to_owned(),
+        reasoner: name.to_owned(),
         map: if pairs == 0 { 0.0 } else { sum / pairs as f64 },
         pairs,
         pairs_without_relevant: without,
@@ -189,9 +256,25 @@ mod tests {
     fn average_precision_follows_the_definition() {
         let rel: HashSet<&str> = ["a", "c"].into_iter().collect();
         // Hits at ranks 1 and 3: (1/1 + 2/3) / 2.
-        let ap = average_precision(&["a", "b", "c"], &rel);
+        let ap = average_precision(&[("a", 3.0), ("b", 2.0), ("c", 1.0)], &rel);
         assert!((ap - (1.0 + 2.0 / 3.0) / 2.0).abs() < 1e-12);
-        assert!((average_precision(&["c", "a", "b"], &rel) - 1.0).abs() < 1e-12);
-        assert_eq!(average_precision(&["a"], &HashSet::new()), 0.0);
+        let ap = average_precision(&[("c", 3.0), ("a", 2.0), ("b", 1.0)], &rel);
+        assert!((ap - 1.0).abs() < 1e-12);
+        assert_eq!(average_precision(&[("a", 1.0)], &HashSet::new()), 0.0);
+    }
+
+    #[test]
+    fn tied_scores_are_one_threshold_as_in_sklearn() {
+        // sklearn.metrics.average_precision_score([1, 0, 1, 0], [0.9, 0.5, 0.5, 0.1])
+        // = 0.5 * 1/1 + 0.5 * 2/3 = 0.8333...; name order inside the tie does not matter.
+        let rel: HashSet<&str> = ["a", "c"].into_iter().collect();
+        let one = [("a", 0.9), ("b", 0.5), ("c", 0.5), ("d", 0.1)];
+        let other = [("a", 0.9), ("c", 0.5), ("b", 0.5), ("d", 0.1)];
+        let want = 0.5 + 0.5 * 2.0 / 3.0;
+        assert!((average_precision(&one, &rel) - want).abs() < 1e-12);
+        assert!((average_precision(&other, &rel) - want).abs() < 1e-12);
+        // Everything tied: precision is the share of relevant ones.
+        let all = [("a", 1.0), ("b", 1.0), ("c", 1.0), ("d", 1.0)];
+        assert!((average_precision(&all, &rel) - 0.5).abs() < 1e-12);
     }
 }

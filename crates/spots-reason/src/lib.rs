@@ -32,6 +32,7 @@ mod embed;
 mod embedded;
 mod error;
 mod fallback;
+mod household;
 mod housekeep;
 mod llm;
 mod query;
@@ -43,9 +44,10 @@ pub use embed::{Embedder, Embedding, MODEL_DIR_ENV, MODEL_FILES, cosine, find_mo
 pub use embedded::{EMBEDDED_NAME, EmbeddedReasoner};
 pub use error::ReasonError;
 pub use fallback::FallbackReasoner;
+pub use household::{HouseholdPrior, NEIGHBOURS};
 pub use housekeep::{
     HousekeepOptions, HousekeepReport, RELEVANT_VOTES, RoomScore, average_precision, housekeep_map,
-    housekeep_map_with, housekeep_query,
+    housekeep_map_folds, housekeep_map_with, housekeep_query,
 };
 pub use llm::{
     BUDGET_ENV, DEFAULT_BASE_URL, LlmConfig, LlmOptions, LlmReasoner, MAX_LLM_SECONDS,
