@@ -10,9 +10,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 
+use crate::colour;
 use crate::criteria::{CRITERIA, Criterion, criteria_in, normalise};
 use crate::embed::Embedder;
 use crate::household::{HouseholdPrior, PriorState};
+use crate::instruction::{PlacementRule, placement_rules};
 use crate::{
     ObjectDesc, RankedReceptacle, Ranking, ReasonError, ReasonQuery, Reasoner, Receptacle,
 };
@@ -20,20 +22,41 @@ use crate::{
 /// Name reported in [`Ranking::reasoner`].
 pub const EMBEDDED_NAME: &str = "embedded";
 
-/// Weight of a receptacle's own label against its contents when it has contents.
-const LABEL_WEIGHT: f64 = 0.4;
+/// Weight of a receptacle's own label against its contents when it has contents: the
+/// household's own examples decide, the label breaks near-ties.
+const LABEL_WEIGHT: f64 = 0.05;
 /// Weight of the storage prior: how much a receptacle looks like a place to keep things.
 const STORAGE_WEIGHT: f64 = 0.3;
 /// The text a receptacle is compared with for the storage prior.
 const STORAGE_PROBE: &str = "furniture for storing things";
 /// Attribute keys that say which room a receptacle is in.
 const ROOM_KEYS: &[&str] = &["room", "location"];
-/// How many of the most similar contents are averaged.
-const CONTENT_TOP_K: usize = 2;
+/// How many of the contents most like the target a rationale names.
+const CONTENT_NAMED: usize = 2;
 /// Weight of the instruction's relatedness when it names no criterion.
 const INSTRUCTION_WEIGHT: f64 = 0.5;
 /// Weight of plain relatedness when a criterion decides (it only breaks near-ties).
 const TIEBREAK_WEIGHT: f64 = 0.1;
+/// What an applicable rule of the instruction adds to its receptacle's score: enough to
+/// decide, since the user said so.
+const RULE_BONUS: f64 = 1.0;
+/// How well a rule's subject must match the target (embedding similarity of the two texts,
+/// plus or minus [`LIGHTNESS_WEIGHT`]) for the rule to apply when no rule for another
+/// receptacle competes with it.
+const RULE_MIN_MATCH: f64 = 0.35;
+/// The same when rules for other receptacles compete: the best must then also lead the
+/// best of those by [`RULE_MARGIN`].
+const RULE_MIN_MATCH_RIVALLED: f64 = 0.2;
+/// How far the best rule must lead the best rule for another receptacle.
+const RULE_MARGIN: f64 = 0.05;
+/// What agreeing (or disagreeing) on light versus dark adds to (or takes from) a rule's match.
+const LIGHTNESS_WEIGHT: f64 = 0.3;
+/// Weight of an attribute rule learned from the contents (a similarity difference in [-1, 1]).
+const ATTRIBUTE_WEIGHT: f64 = 1.0;
+/// How much more alike an attribute's values must be within the receptacles than across
+/// them for the attribute to be a rule; the rule's strength grows to 1 at twice this.
+const ATTRIBUTE_MARGIN: f64 = 0.15;
+
 /// Weight of the household prior (a vote share in [0, 1]) in a receptacle's label score.
 const PRIOR_WEIGHT: f64 = 3.0;
 
@@ -160,21 +183,58 @@ impl EmbeddedReasoner {
         if r.contents.is_empty() {
             return Ok((label, label_why));
         }
+        // The rule of a receptacle is what its contents have in common: the mean direction
+        // of their "Where do you keep the ...?" embeddings. The target is scored against that
+        // mean (cosine with the normalised centroid), so one item sharing a word with the
+        // target weighs less than the whole set, and a tight set of examples is a sharp rule.
+        let target_q = self.embedder.embed(&question(target_text))?;
+        let mut centroid = vec![0.0f64; target_q.len()];
         let mut sims = Vec::with_capacity(r.contents.len());
-        for c in &r.contents {
-            let text = object_text(c);
-            sims.push((self.embedder.similarity(target_text, &text)?, text));
+        let texts: Vec<String> = r.contents.iter().map(object_text).collect();
+        // A word the target shares with one example, and not with the rest of the set, is
+        // not evidence of the rule: "fork" and "compostable fork" differ in exactly what puts
+        // the latter in the bin. Such an example counts by its other words, or not at all
+        // when it has none ("crackers" for a "lobster cracker tool").
+        let mut rule_texts: Vec<(String, &String)> = texts
+            .iter()
+            .filter_map(|t| without_lone_shared_words(target_text, t, &texts).map(|r| (r, t)))
+            .collect();
+        if rule_texts.is_empty() {
+            rule_texts = texts.iter().map(|t| (t.clone(), t)).collect();
         }
+        for (rule_text, text) in &rule_texts {
+            let e = self.embedder.embed(&question(rule_text))?;
+            for (m, x) in centroid.iter_mut().zip(e.iter()) {
+                *m += f64::from(*x);
+            }
+            sims.push((crate::cosine(&target_q, &e), (*text).clone()));
+        }
+        let norm = centroid
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+            .max(1e-12);
+        let contents = target_q
+            .iter()
+            .zip(&centroid)
+            .map(|(t, m)| f64::from(*t) * m)
+            .sum::<f64>()
+            / norm;
         sims.sort_by(|a, b| b.0.total_cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
-        // The contents most like the target decide (the mean of the best two), so one odd
-        // item does not drag a tier down and a large tier is not favoured.
-        let top = &sims[..sims.len().min(CONTENT_TOP_K)];
-        let contents = top.iter().map(|s| s.0).sum::<f64>() / top.len() as f64;
-        let best = &sims[0];
+        let like: Vec<&str> = sims
+            .iter()
+            .take(CONTENT_NAMED)
+            .map(|s| s.1.as_str())
+            .collect();
         let score = LABEL_WEIGHT * label + (1.0 - LABEL_WEIGHT) * contents;
         Ok((
             score,
-            format!("{label_why}; closest content {:?}: {:.2}", best.1, best.0),
+            format!(
+                "{target_text:?} fits what {:?} holds (like {}): {contents:.2}; {label_why}",
+                r.name,
+                like.join(", ")
+            ),
         ))
     }
 
@@ -202,7 +262,7 @@ impl EmbeddedReasoner {
         let mut best = (f64::NEG_INFINITY, "", "");
         let mut sum = 0.0;
         for (who, v) in &sources {
-            let s = self.value_similarity(value, v)?;
+            let s = self.value_similarity(Some(c), value, v)?;
             sum += s;
             if s > best.0 {
                 best = (s, who, v);
@@ -219,11 +279,181 @@ impl EmbeddedReasoner {
 
     /// 1 for equal values (after normalising), otherwise their embeddings' cosine similarity
     /// scaled below the exact matches.
-    fn value_similarity(&self, a: &str, b: &str) -> Result<f64, ReasonError> {
+    /// Colours (for the `color` criterion) are compared as colours when both values name
+    /// one ([`crate::colour`]).
+    fn value_similarity(
+        &self,
+        c: Option<&Criterion>,
+        a: &str,
+        b: &str,
+    ) -> Result<f64, ReasonError> {
         if normalise(a) == normalise(b) {
             return Ok(1.0);
         }
+        if c.is_some_and(|c| c.name == "color")
+            && let (Some(x), Some(y)) = (colour::parse(a), colour::parse(b))
+        {
+            return Ok(0.9 * colour::similarity(&x, &y));
+        }
         Ok(0.9 * self.embedder.similarity(&normalise(a), &normalise(b))?)
+    }
+
+    /// The attributes on which the contents of each receptacle agree and the receptacles
+    /// differ, as rules: for each, per receptacle, the score it adds (how much better the
+    /// target's value matches this receptacle's values than the average receptacle's) and why.
+    #[allow(clippy::type_complexity)]
+    fn attribute_rules(
+        &self,
+        query: &ReasonQuery,
+    ) -> Result<Vec<Vec<Option<(f64, String)>>>, ReasonError> {
+        let mut out = Vec::new();
+        let colour_c = CRITERIA.iter().find(|c| c.name == "color");
+        // A colour word leading a label ("black jeans") is a colour attribute the object did
+        // not spell out.
+        let mut target_attrs = query.target.attributes.clone();
+        if let Some(c) = colour_c
+            && c.value_in(&target_attrs).is_none()
+            && let Some(v) = label_colour(&query.target.label)
+        {
+            target_attrs.insert("color".to_owned(), v);
+        }
+        for (key, value) in &target_attrs {
+            let k = normalise(key);
+            if ROOM_KEYS.contains(&k.as_str()) || value.trim().is_empty() {
+                continue;
+            }
+            let criterion = CRITERIA.iter().find(|c| c.keys.contains(&k.as_str()));
+            let value_of = |o: &ObjectDesc| -> Option<String> {
+                let attrs = &o.attributes;
+                match criterion {
+                    Some(c) if c.name == "color" => c
+                        .value_in(attrs)
+                        .map(str::to_owned)
+                        .or_else(|| label_colour(&o.label)),
+                    Some(c) => c.value_in(attrs).map(str::to_owned),
+                    None => attrs
+                        .iter()
+                        .find(|(ak, v)| normalise(ak) == k && !v.trim().is_empty())
+                        .map(|(_, v)| v.clone()),
+                }
+            };
+            let values: Vec<Vec<String>> = query
+                .receptacles
+                .iter()
+                .map(|r| r.contents.iter().filter_map(value_of).collect())
+                .collect();
+            if values.iter().filter(|v| !v.is_empty()).count() < 2
+                || !values.iter().any(|v| v.len() >= 2)
+            {
+                continue;
+            }
+            // Colours may split by hue or by lightness alone ("light clothes here, dark
+            // there"): the reading that separates the receptacles better is the rule.
+            let is_colour = criterion.is_some_and(|c| c.name == "color");
+            let lightness = |a: &str, b: &str| -> Option<f64> {
+                if normalise(a) == normalise(b) {
+                    return Some(1.0);
+                }
+                Some(0.9 * colour::lightness_similarity(&colour::parse(a)?, &colour::parse(b)?))
+            };
+            let mut full = |a: &str, b: &str| self.value_similarity(criterion, a, b);
+            let (gap_full, nw, na) = separation(&values, &mut full)?;
+            let mut by_lightness = None;
+            if is_colour && values.iter().flatten().all(|v| colour::parse(v).is_some()) {
+                let mut l = |a: &str, b: &str| Ok(lightness(a, b).unwrap_or(0.0));
+                let (gap, _, _) = separation(&values, &mut l)?;
+                if gap > gap_full && lightness(value, value).is_some() {
+                    by_lightness = Some(gap);
+                }
+            }
+            let gap = by_lightness.unwrap_or(gap_full);
+            if nw == 0 || na == 0 || gap < ATTRIBUTE_MARGIN {
+                continue;
+            }
+            let strength = (gap / (2.0 * ATTRIBUTE_MARGIN)).min(1.0);
+            let mut matches = Vec::with_capacity(values.len());
+            for v in &values {
+                let mut sum = 0.0;
+                for x in v {
+                    sum += match by_lightness {
+                        Some(_) => lightness(value, x).unwrap_or(0.0),
+                        None => self.value_similarity(criterion, value, x)?,
+                    };
+                }
+                matches.push((!v.is_empty()).then(|| sum / v.len() as f64));
+            }
+            let known: Vec<f64> = matches.iter().flatten().copied().collect();
+            let mean = known.iter().sum::<f64>() / known.len() as f64;
+            let name = match (criterion, by_lightness) {
+                (_, Some(_)) => "lightness".to_owned(),
+                (Some(c), None) => c.name.to_owned(),
+                (None, None) => k.clone(),
+            };
+            out.push(
+                matches
+                    .iter()
+                    .zip(&values)
+                    .map(|(m, v)| {
+                        m.map(|m| {
+                            (
+                                ATTRIBUTE_WEIGHT * strength * (m - mean),
+                                format!(
+                                    "{name} rule from the contents: {value} vs {} ({m:.2})",
+                                    v.join(", ")
+                                ),
+                            )
+                        })
+                    })
+                    .collect(),
+            );
+        }
+        Ok(out)
+    }
+
+    /// The rule of the instruction that applies to `target`, with its match: the specific
+    /// rule that matches it best, if it matches well enough and clearly better than the
+    /// next; otherwise the default rule ("everything else ..."), if any.
+    fn applicable_rule(
+        &self,
+        target: &ObjectDesc,
+        rules: &[PlacementRule],
+    ) -> Result<Option<(usize, f64)>, ReasonError> {
+        let text = described_text(&target.label, &target.attributes);
+        let lightness = target_lightness(target);
+        let mut scored = Vec::new();
+        for (k, r) in rules.iter().enumerate() {
+            let Some(what) = &r.what else { continue };
+            let mut m = self.embedder.similarity(what, &text)?;
+            if let (Some(light), Some(wants)) = (lightness, wanted_lightness(what)) {
+                m += if light == wants {
+                    LIGHTNESS_WEIGHT
+                } else {
+                    -LIGHTNESS_WEIGHT
+                };
+            }
+            scored.push((m, k));
+        }
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        if let Some(&(m, k)) = scored.first() {
+            // Rules to the same receptacle do not compete.
+            let rival = scored
+                .iter()
+                .skip(1)
+                .find(|s| rules[s.1].receptacle != rules[k].receptacle)
+                .map_or(f64::NEG_INFINITY, |s| s.0);
+            let applies = if rival == f64::NEG_INFINITY {
+                m >= RULE_MIN_MATCH
+            } else {
+                m >= RULE_MIN_MATCH_RIVALLED && m - rival >= RULE_MARGIN
+            };
+            if applies {
+                return Ok(Some((k, m)));
+            }
+        }
+        Ok(rules
+            .iter()
+            .position(|r| r.what.is_none())
+            .map(|k| (k, 0.0)))
     }
 }
 
@@ -314,10 +544,28 @@ impl Reasoner for EmbeddedReasoner {
             related.push(self.relatedness(&target_text, r, prior.as_ref())?);
         }
 
+        // Per-object rules of the instruction ("clothes in the basket, toys in the drawer"):
+        // the one that matches the target decides. When the instruction has such rules, its
+        // criterion words ("light-colored clothes in the hamper") are part of them, not a
+        // request to sort everything by that criterion.
+        let rules = placement_rules(&query.instruction, &query.receptacles);
+        let applied = self.applicable_rule(&query.target, &rules)?;
+        if !rules.is_empty() && applied.is_none() {
+            warnings.push(format!(
+                "no rule of the instruction matches {:?}; ranking without it",
+                query.target.label
+            ));
+        }
+
         // Criteria named by the instruction, each with the target's value for it. A target
         // without a value is compared by its label (a "banana" is close to "yellow").
         let mut active: Vec<(&Criterion, String)> = Vec::new();
-        for c in criteria_in(&query.instruction) {
+        let named = if rules.is_empty() {
+            criteria_in(&query.instruction)
+        } else {
+            Vec::new()
+        };
+        for c in named {
             let value = match c.value_in(&query.target.attributes) {
                 Some(v) => v.to_owned(),
                 None => {
@@ -349,8 +597,17 @@ impl Reasoner for EmbeddedReasoner {
             }
         }
 
+        // Rules of the household's examples: attributes on which each receptacle's contents
+        // agree and the receptacles differ ("light clothes here, dark ones there"); not when
+        // the instruction says which attribute to sort by.
+        let attribute_rules = if per_criterion.is_empty() {
+            self.attribute_rules(query)?
+        } else {
+            Vec::new()
+        };
+
         let instruction = query.instruction.trim();
-        let use_instruction = active.is_empty() && !instruction.is_empty();
+        let use_instruction = active.is_empty() && rules.is_empty() && !instruction.is_empty();
 
         let mut entries = Vec::with_capacity(query.receptacles.len());
         for (i, r) in query.receptacles.iter().enumerate() {
@@ -384,6 +641,22 @@ impl Reasoner for EmbeddedReasoner {
                     format!("{}; {rel_why}", why.join("; ")),
                 )
             };
+            let (mut score, mut rationale) = (score, rationale);
+            for rule in &attribute_rules {
+                if let Some((bonus, why)) = &rule[i] {
+                    score += bonus;
+                    rationale = format!("{why}; {rationale}");
+                }
+            }
+            if let Some((k, m)) = applied
+                && rules[k].receptacle == i
+            {
+                score += RULE_BONUS;
+                rationale = format!(
+                    "instruction rule {:?} applies ({m:.2}); {rationale}",
+                    rules[k].clause
+                );
+            }
             entries.push(RankedReceptacle {
                 name: r.name.clone(),
                 // Rounded so that last-bit differences between machines cannot reorder ties.
@@ -394,6 +667,120 @@ impl Reasoner for EmbeddedReasoner {
         let mut ranking = Ranking::new(EMBEDDED_NAME, entries);
         ranking.warnings = warnings;
         Ok(ranking)
+    }
+}
+
+/// How much more alike values are within the receptacles than across them (mean pairwise
+/// similarity within minus across), with the counts of pairs within and across.
+fn separation(
+    values: &[Vec<String>],
+    sim: &mut dyn FnMut(&str, &str) -> Result<f64, ReasonError>,
+) -> Result<(f64, usize, usize), ReasonError> {
+    let (mut within, mut nw, mut across, mut na) = (0.0, 0usize, 0.0, 0usize);
+    for (i, vi) in values.iter().enumerate() {
+        for (a, x) in vi.iter().enumerate() {
+            for y in &vi[a + 1..] {
+                within += sim(x, y)?;
+                nw += 1;
+            }
+            for vj in &values[i + 1..] {
+                for y in vj {
+                    across += sim(x, y)?;
+                    na += 1;
+                }
+            }
+        }
+    }
+    Ok((
+        within / nw.max(1) as f64 - across / na.max(1) as f64,
+        nw,
+        na,
+    ))
+}
+
+/// `example` without its head noun when it shares it with `target` and the other examples
+/// of its receptacle (`all`) mostly lack it: `example` itself when it shares none, `None` when nothing
+/// would be left.
+fn without_lone_shared_words(target: &str, example: &str, all: &[String]) -> Option<String> {
+    let stem = |w: &str| {
+        let w = w.to_lowercase();
+        match w.strip_suffix('s') {
+            Some(s) if s.len() >= 3 => s.to_owned(),
+            _ => w,
+        }
+    };
+    let split = |t: &str| -> Vec<String> {
+        t.split(|c: char| !c.is_alphanumeric())
+            .filter(|w| !w.is_empty())
+            .map(|w| w.to_owned())
+            .collect()
+    };
+    let target_words: Vec<String> = split(target).iter().map(|w| stem(w)).collect();
+    let others: Vec<Vec<String>> = all
+        .iter()
+        .filter(|o| o.as_str() != example)
+        .map(|o| split(o).iter().map(|w| stem(w)).collect())
+        .collect();
+    let lone = |w: &str| {
+        let w = stem(w);
+        target_words.contains(&w)
+            && 2 * others.iter().filter(|o| o.contains(&w)).count() < others.len()
+    };
+    // Only the example's head noun (its last word) is discounted: a shared modifier ("dirty"
+    // of "dirty plate" for a "dirty fork") is a property the rule may be about.
+    let words = split(example);
+    let last = words.len().saturating_sub(1);
+    let kept: Vec<&str> = words
+        .iter()
+        .enumerate()
+        .filter(|(i, w)| *i != last || !lone(w))
+        .map(|(_, w)| w.as_str())
+        .collect();
+    if others.is_empty() || kept.len() == words.len() {
+        Some(example.to_owned())
+    } else if kept.is_empty() {
+        None
+    } else {
+        Some(kept.join(" "))
+    }
+}
+
+/// Whether the target is light (`Some(true)`) or dark, from its colour attribute or a colour
+/// word in its label ("black socks").
+fn target_lightness(target: &ObjectDesc) -> Option<bool> {
+    let colour_criterion = CRITERIA.iter().find(|c| c.name == "color")?;
+    let value = colour_criterion
+        .value_in(&target.attributes)
+        .map(str::to_owned)
+        .or_else(|| label_colour(&target.label))?;
+    colour::parse(&value).map(|c| colour::is_light(&c))
+}
+
+/// The colour a label starts with: its first two words ("light blue shirt") or first word
+/// ("black socks"), if they name a colour and something follows them.
+fn label_colour(label: &str) -> Option<String> {
+    let words: Vec<&str> = label.split_whitespace().collect();
+    [2, 1]
+        .into_iter()
+        .filter(|&n| words.len() > n)
+        .map(|n| words[..n].join(" "))
+        .find(|w| colour::parse(w).is_some())
+}
+
+/// Whether a rule asks for light (`Some(true)`) or dark things.
+fn wanted_lightness(what: &str) -> Option<bool> {
+    let w: Vec<&str> = what.split_whitespace().collect();
+    if w.iter()
+        .any(|x| matches!(*x, "light" | "pale" | "pastel" | "white" | "whites"))
+    {
+        Some(true)
+    } else if w
+        .iter()
+        .any(|x| matches!(*x, "dark" | "darks" | "deep" | "black"))
+    {
+        Some(false)
+    } else {
+        None
     }
 }
 

@@ -27,6 +27,7 @@
 
 #![warn(missing_docs)]
 
+mod colour;
 mod criteria;
 mod embed;
 mod embedded;
@@ -34,6 +35,7 @@ mod error;
 mod fallback;
 mod household;
 mod housekeep;
+mod instruction;
 mod llm;
 mod query;
 mod ranking;
@@ -49,6 +51,7 @@ pub use housekeep::{
     HousekeepOptions, HousekeepReport, RELEVANT_VOTES, RoomScore, average_precision, housekeep_map,
     housekeep_map_folds, housekeep_map_with, housekeep_query,
 };
+pub use instruction::{PlacementRule, placement_rules};
 pub use llm::{
     BUDGET_ENV, DEFAULT_BASE_URL, LlmConfig, LlmOptions, LlmReasoner, MAX_LLM_SECONDS,
     MAX_REPLY_BYTES, TIMEOUT_ENV, build_prompt, parse_reply,

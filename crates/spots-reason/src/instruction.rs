@@ -1,0 +1,275 @@
+//! Instructions read as per-object rules: "put clothes in the basket and toys in the drawer",
+//! "light-coloured clothes in the hamper, dark ones in the basket", "everything else on the
+//! shelf".
+//!
+//! [`placement_rules`] splits an instruction into clauses and keeps those that name one of the
+//! query's receptacles after a preposition ("in", "on", "into", ...). What comes before the
+//! preposition, less the verbs around it, is what the rule is about. The reasoner then applies
+//! the one rule that matches the target (see `docs/reasoning.md`).
+
+use crate::Receptacle;
+use crate::criteria::normalise;
+
+/// A rule of an instruction: objects like `what` go in receptacle `receptacle`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlacementRule {
+    /// What the rule is about, e.g. `light colored clothes`; `None` for "everything else".
+    pub what: Option<String>,
+    /// Index of the receptacle in the query.
+    pub receptacle: usize,
+    /// The clause it was read from, as written (trimmed).
+    pub clause: String,
+}
+
+/// Prepositions that introduce the place of a rule.
+const PREPOSITIONS: &[&str] = &[
+    "in", "on", "into", "onto", "inside", "to", "at", "under", "beside", "next to", "with",
+];
+/// Words stripped from the start of what a rule is about.
+const LEADING: &[&str] = &[
+    "please", "put", "place", "keep", "store", "move", "leave", "set", "stack", "hang", "sort",
+    "all", "any", "the", "my", "our", "your", "then", "also", "and",
+];
+/// Words stripped from the end of what a rule is about.
+const TRAILING: &[&str] = &[
+    "go", "goes", "belong", "belongs", "should", "must", "can", "are", "is", "be", "get", "kept",
+    "stored", "placed", "put", "always", "all",
+];
+/// Phrases that make a rule the default for every object no other rule matches.
+const REST: &[&str] = &[
+    "everything else",
+    "anything else",
+    "the rest",
+    "rest",
+    "others",
+    "the others",
+    "other things",
+    "everything",
+    "anything",
+];
+
+/// The per-object rules of `instruction` over `receptacles`, in the order written. Empty when
+/// no clause names a receptacle (then the instruction is a preference, such as "sort by
+/// colour", or a hint, such as "put it with the fruit").
+///
+/// ```
+/// use spots_reason::{Receptacle, placement_rules};
+/// let recs = [Receptacle::new("basket", "basket"), Receptacle::new("drawer", "drawer")];
+/// let rules = placement_rules("Put clothes in the basket and toys in the drawer", &recs);
+/// assert_eq!(rules.len(), 2);
+/// assert_eq!(rules[0].what.as_deref(), Some("clothes"));
+/// assert_eq!(rules[1].receptacle, 1);
+/// ```
+pub fn placement_rules(instruction: &str, receptacles: &[Receptacle]) -> Vec<PlacementRule> {
+    let mut rules: Vec<PlacementRule> = Vec::new();
+    // A piece without a receptacle is carried into the next one: "salt and pepper go in the
+    // cabinet" is one rule, not two.
+    let mut carry = String::new();
+    for piece in pieces(instruction) {
+        let text = if carry.is_empty() {
+            piece.clone()
+        } else {
+            format!("{carry} and {piece}")
+        };
+        match rule_in(&text, receptacles) {
+            Some((what, receptacle)) => {
+                carry.clear();
+                let what = resolve(&what, rules.last().and_then(|r| r.what.as_deref()));
+                rules.push(PlacementRule {
+                    what,
+                    receptacle,
+                    clause: text.trim().to_owned(),
+                });
+            }
+            None => carry = text,
+        }
+    }
+    rules
+}
+
+/// Clauses split at sentence and list punctuation and at the word "and".
+fn pieces(instruction: &str) -> Vec<String> {
+    instruction
+        .split(['.', ';', ',', ':', '!', '?', '\n'])
+        .flat_map(|s| {
+            let lower = format!(" {} ", s.to_lowercase());
+            lower
+                .split(" and ")
+                .map(|p| p.trim().to_owned())
+                .collect::<Vec<_>>()
+        })
+        .filter(|p| !p.is_empty())
+        .collect()
+}
+
+/// The first receptacle named after a preposition in `clause`, and the words before it.
+fn rule_in(clause: &str, receptacles: &[Receptacle]) -> Option<(String, usize)> {
+    let words = tokens(clause);
+    let text = format!(" {} ", words.join(" "));
+    // The longest phrase wins ("top shelf" over "shelf"); a label shared by several
+    // receptacles names none of them.
+    let mut best: Option<(usize, usize, usize)> = None; // (position, phrase length, receptacle)
+    for (i, r) in receptacles.iter().enumerate() {
+        let mut phrases = vec![normalise(&r.name), normalise(&r.label)];
+        phrases.dedup();
+        for (k, p) in phrases.iter().enumerate() {
+            if p.is_empty() {
+                continue;
+            }
+            let shared = k == 1
+                && receptacles
+                    .iter()
+                    .filter(|o| normalise(&o.label) == *p)
+                    .count()
+                    > 1;
+            if shared {
+                continue;
+            }
+            let Some(at) = text.find(&format!(" {p} ")) else {
+                continue;
+            };
+            let len = p.split_whitespace().count();
+            let better = match best {
+                None => true,
+                Some((bat, blen, _)) => len > blen || (len == blen && at < bat),
+            };
+            if better {
+                best = Some((at, len, i));
+            }
+        }
+    }
+    let (at, _, receptacle) = best?;
+    // Words before the receptacle phrase, less articles, then the preposition must end them.
+    let mut before: Vec<&str> = text[..at].split_whitespace().collect();
+    while before
+        .last()
+        .is_some_and(|w| matches!(*w, "the" | "a" | "an" | "my" | "our" | "your"))
+    {
+        before.pop();
+    }
+    let prep_at = (0..before.len()).rev().find(|&j| {
+        PREPOSITIONS.contains(&before[j])
+            || (j > 0
+                && PREPOSITIONS.contains(&format!("{} {}", before[j - 1], before[j]).as_str()))
+    })?;
+    // Only the last few words may sit between the preposition and the receptacle.
+    if before.len() - prep_at > 2 {
+        return None;
+    }
+    let mut what: Vec<&str> = before[..prep_at].to_vec();
+    if what.last() == Some(&"next") {
+        what.pop();
+    }
+    while what.first().is_some_and(|w| LEADING.contains(w)) {
+        what.remove(0);
+    }
+    while what.last().is_some_and(|w| TRAILING.contains(w)) {
+        what.pop();
+    }
+    if what.is_empty() {
+        return None;
+    }
+    Some((what.join(" "), receptacle))
+}
+
+/// "ones" takes the noun of the rule before ("dark ones" after "light clothes" is "dark
+/// clothes"); "everything else" and the like make a default rule (`None`).
+fn resolve(what: &str, previous: Option<&str>) -> Option<String> {
+    if REST.contains(&what) {
+        return None;
+    }
+    let words: Vec<&str> = what.split_whitespace().collect();
+    if let (Some(last), Some(prev)) = (words.last(), previous)
+        && matches!(*last, "ones" | "one")
+        && let Some(noun) = prev.split_whitespace().last()
+    {
+        let mut w: Vec<&str> = words[..words.len() - 1].to_vec();
+        w.push(noun);
+        return Some(w.join(" "));
+    }
+    Some(what.to_owned())
+}
+
+/// Lowercase words; hyphens and other punctuation become spaces.
+fn tokens(s: &str) -> Vec<String> {
+    s.to_lowercase()
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || c == '\'' {
+                c
+            } else {
+                ' '
+            }
+        })
+        .collect::<String>()
+        .split_whitespace()
+        .map(str::to_owned)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn recs(names: &[(&str, &str)]) -> Vec<Receptacle> {
+        names.iter().map(|(n, l)| Receptacle::new(*n, *l)).collect()
+    }
+
+    fn read(instruction: &str, r: &[Receptacle]) -> Vec<(Option<String>, usize)> {
+        placement_rules(instruction, r)
+            .into_iter()
+            .map(|p| (p.what, p.receptacle))
+            .collect()
+    }
+
+    #[test]
+    fn reads_pairs_ellipsis_and_defaults() {
+        let r = recs(&[
+            ("hamper", "hamper"),
+            ("basket", "laundry basket"),
+            ("shelf", "shelf"),
+        ]);
+        assert_eq!(
+            read(
+                "Light-coloured clothes in the hamper, dark ones in the laundry basket",
+                &r
+            ),
+            [
+                (Some("light coloured clothes".to_owned()), 0),
+                (Some("dark clothes".to_owned()), 1)
+            ]
+        );
+        assert_eq!(
+            read(
+                "put socks in the basket and everything else on the shelf",
+                &r
+            ),
+            [(Some("socks".to_owned()), 1), (None, 2)]
+        );
+        assert_eq!(
+            read("Salt and pepper go on the shelf.", &r),
+            [(Some("salt and pepper".to_owned()), 2)]
+        );
+    }
+
+    #[test]
+    fn names_and_shared_labels() {
+        let r = recs(&[("top_shelf", "shelf"), ("bottom_shelf", "shelf")]);
+        assert_eq!(
+            read("spices go on the top shelf", &r),
+            [(Some("spices".to_owned()), 0)]
+        );
+        // "the shelf" could be either: no rule.
+        assert!(read("spices go on the shelf", &r).is_empty());
+    }
+
+    #[test]
+    fn preferences_and_hints_are_not_rules() {
+        let r = recs(&[("a", "bowl"), ("b", "box")]);
+        assert!(read("sort by colour", &r).is_empty());
+        assert!(read("put it with the fruit", &r).is_empty());
+        // A receptacle word that is not the place of anything.
+        assert!(read("the bowl is pretty", &r).is_empty());
+        assert!(read("", &r).is_empty());
+    }
+}
