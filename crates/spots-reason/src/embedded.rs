@@ -49,6 +49,9 @@ const RULE_MIN_MATCH: f64 = 0.35;
 const RULE_MIN_MATCH_RIVALLED: f64 = 0.2;
 /// How far the best rule must lead the best rule for another receptacle.
 const RULE_MARGIN: f64 = 0.05;
+/// The lead over the best rule for another receptacle at which a rule gets its whole
+/// [`RULE_BONUS`]; below it, the bonus is in proportion.
+const RULE_FULL_MARGIN: f64 = 0.2;
 /// What agreeing (or disagreeing) on light versus dark adds to (or takes from) a rule's match.
 const LIGHTNESS_WEIGHT: f64 = 0.3;
 /// Weight of an attribute rule learned from the contents (a similarity difference in [-1, 1]).
@@ -57,8 +60,12 @@ const ATTRIBUTE_WEIGHT: f64 = 1.0;
 /// them for the attribute to be a rule; the rule's strength grows to 1 at twice this.
 const ATTRIBUTE_MARGIN: f64 = 0.15;
 
-/// Weight of the household prior (a vote share in [0, 1]) in a receptacle's label score.
+/// Weight of the household prior (a vote share in [0, 1]) for a receptacle without
+/// examples.
 const PRIOR_WEIGHT: f64 = 3.0;
+/// The same for a receptacle with examples: the household's own examples weigh more than
+/// other households' votes.
+const PRIOR_WEIGHT_WITH_EXAMPLES: f64 = 1.0;
 
 /// The default reasoner: sentence embeddings plus attribute matching. See the module docs.
 ///
@@ -169,19 +176,20 @@ impl EmbeddedReasoner {
             .embedder
             .similarity(&question(target_text), &answer(&place, room_of(r)))?;
         let storage = self.embedder.similarity(&place, STORAGE_PROBE)?;
-        let mut label = fit + STORAGE_WEIGHT * storage;
+        let label = fit + STORAGE_WEIGHT * storage;
         let mut label_why = format!(
             "{target_text:?} kept in {:?}: {fit:.2}; storage {storage:.2}",
             r.label
         );
+        let mut vote = 0.0;
         if let Some((p, nearest)) =
             prior.and_then(|(state, sims)| state.table.prior(sims, room_of(r), &r.label))
         {
-            label += PRIOR_WEIGHT * p;
+            vote = p;
             label_why.push_str(&format!("; household votes {p:.2} (nearest: {nearest:?})"));
         }
         if r.contents.is_empty() {
-            return Ok((label, label_why));
+            return Ok((label + PRIOR_WEIGHT * vote, label_why));
         }
         // The rule of a receptacle is what its contents have in common: the mean direction
         // of their "Where do you keep the ...?" embeddings. The target is scored against that
@@ -227,7 +235,9 @@ impl EmbeddedReasoner {
             .take(CONTENT_NAMED)
             .map(|s| s.1.as_str())
             .collect();
-        let score = LABEL_WEIGHT * label + (1.0 - LABEL_WEIGHT) * contents;
+        let score = LABEL_WEIGHT * label
+            + (1.0 - LABEL_WEIGHT) * contents
+            + PRIOR_WEIGHT_WITH_EXAMPLES * vote;
         Ok((
             score,
             format!(
@@ -417,7 +427,7 @@ impl EmbeddedReasoner {
         &self,
         target: &ObjectDesc,
         rules: &[PlacementRule],
-    ) -> Result<Option<(usize, f64)>, ReasonError> {
+    ) -> Result<Option<(usize, f64, f64)>, ReasonError> {
         let text = described_text(&target.label, &target.attributes);
         let lightness = target_lightness(target);
         let mut scored = Vec::new();
@@ -447,13 +457,19 @@ impl EmbeddedReasoner {
                 m >= RULE_MIN_MATCH_RIVALLED && m - rival >= RULE_MARGIN
             };
             if applies {
-                return Ok(Some((k, m)));
+                // A close call between rules is a weak one: the bonus grows with the lead.
+                let confidence = if rival == f64::NEG_INFINITY {
+                    1.0
+                } else {
+                    ((m - rival) / RULE_FULL_MARGIN).min(1.0)
+                };
+                return Ok(Some((k, m, confidence)));
             }
         }
         Ok(rules
             .iter()
             .position(|r| r.what.is_none())
-            .map(|k| (k, 0.0)))
+            .map(|k| (k, 0.0, 1.0)))
     }
 }
 
@@ -548,7 +564,12 @@ impl Reasoner for EmbeddedReasoner {
         // the one that matches the target decides. When the instruction has such rules, its
         // criterion words ("light-colored clothes in the hamper") are part of them, not a
         // request to sort everything by that criterion.
-        let rules = placement_rules(&query.instruction, &query.receptacles);
+        let mut rules = placement_rules(&query.instruction, &query.receptacles);
+        let has_rules = !rules.is_empty();
+        // A rule that only names what its receptacle already holds ("put the granola and the
+        // bagels on the top rack", when they are there) adds nothing to the examples, which
+        // already count: it is dropped rather than counted twice.
+        rules.retain(|rule| !restates_contents(rule, &query.receptacles[rule.receptacle]));
         let applied = self.applicable_rule(&query.target, &rules)?;
         if !rules.is_empty() && applied.is_none() {
             warnings.push(format!(
@@ -560,7 +581,7 @@ impl Reasoner for EmbeddedReasoner {
         // Criteria named by the instruction, each with the target's value for it. A target
         // without a value is compared by its label (a "banana" is close to "yellow").
         let mut active: Vec<(&Criterion, String)> = Vec::new();
-        let named = if rules.is_empty() {
+        let named = if !has_rules {
             criteria_in(&query.instruction)
         } else {
             Vec::new()
@@ -607,7 +628,7 @@ impl Reasoner for EmbeddedReasoner {
         };
 
         let instruction = query.instruction.trim();
-        let use_instruction = active.is_empty() && rules.is_empty() && !instruction.is_empty();
+        let use_instruction = active.is_empty() && !has_rules && !instruction.is_empty();
 
         let mut entries = Vec::with_capacity(query.receptacles.len());
         for (i, r) in query.receptacles.iter().enumerate() {
@@ -648,10 +669,10 @@ impl Reasoner for EmbeddedReasoner {
                     rationale = format!("{why}; {rationale}");
                 }
             }
-            if let Some((k, m)) = applied
+            if let Some((k, m, confidence)) = applied
                 && rules[k].receptacle == i
             {
-                score += RULE_BONUS;
+                score += RULE_BONUS * confidence;
                 rationale = format!(
                     "instruction rule {:?} applies ({m:.2}); {rationale}",
                     rules[k].clause
@@ -668,6 +689,45 @@ impl Reasoner for EmbeddedReasoner {
         ranking.warnings = warnings;
         Ok(ranking)
     }
+}
+
+/// Whether every item a rule names is already among its receptacle's contents.
+fn restates_contents(rule: &PlacementRule, r: &Receptacle) -> bool {
+    let Some(what) = &rule.what else { return false };
+    // Compared as the rule parser sees text: lowercase alphanumeric words.
+    let words = |t: &str| -> Vec<String> {
+        t.to_lowercase()
+            .split(|c: char| !c.is_alphanumeric() && c != '\'')
+            .filter(|w| !w.is_empty())
+            .map(str::to_owned)
+            .collect()
+    };
+    let held: Vec<Vec<String>> = r.contents.iter().map(|c| words(&c.label)).collect();
+    let all = words(what);
+    // Items are separated by "and"; an item is a content label, after an article.
+    let mut items: Vec<Vec<String>> = vec![Vec::new()];
+    for w in all {
+        if w == "and" {
+            items.push(Vec::new());
+        } else if let Some(last) = items.last_mut()
+            && !(last.is_empty() && matches!(w.as_str(), "the" | "a" | "an"))
+        {
+            last.push(w);
+        }
+    }
+    // A label that itself holds "and" ("salt and pepper") spans several items: join runs.
+    let mut i = 0;
+    while i < items.len() {
+        let found = (i..items.len()).rev().find(|&j| {
+            let joined: Vec<String> = items[i..=j].join(&"and".to_owned());
+            held.contains(&joined)
+        });
+        match found {
+            Some(j) => i = j + 1,
+            None => return false,
+        }
+    }
+    true
 }
 
 /// How much more alike values are within the receptacles than across them (mean pairwise

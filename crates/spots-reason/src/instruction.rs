@@ -106,9 +106,10 @@ fn pieces(instruction: &str) -> Vec<String> {
 fn rule_in(clause: &str, receptacles: &[Receptacle]) -> Option<(String, usize)> {
     let words = tokens(clause);
     let text = format!(" {} ", words.join(" "));
-    // The longest phrase wins ("top shelf" over "shelf"); a label shared by several
+    // Every mention of a receptacle that follows a preposition is a candidate; the longest
+    // phrase wins ("top shelf" over "shelf"), then the earliest. A label shared by several
     // receptacles names none of them.
-    let mut best: Option<(usize, usize, usize)> = None; // (position, phrase length, receptacle)
+    let mut candidates: Vec<(usize, usize, usize)> = Vec::new(); // (phrase length, position, receptacle)
     for (i, r) in receptacles.iter().enumerate() {
         let mut phrases = vec![normalise(&r.name), normalise(&r.label)];
         phrases.dedup();
@@ -125,22 +126,25 @@ fn rule_in(clause: &str, receptacles: &[Receptacle]) -> Option<(String, usize)> 
             if shared {
                 continue;
             }
-            let Some(at) = text.find(&format!(" {p} ")) else {
-                continue;
-            };
-            let len = p.split_whitespace().count();
-            let better = match best {
-                None => true,
-                Some((bat, blen, _)) => len > blen || (len == blen && at < bat),
-            };
-            if better {
-                best = Some((at, len, i));
+            let needle = format!(" {p} ");
+            let mut from = 0;
+            while let Some(off) = text[from..].find(&needle) {
+                candidates.push((p.split_whitespace().count(), from + off, i));
+                from += off + 1;
             }
         }
     }
-    let (at, _, receptacle) = best?;
-    // Words before the receptacle phrase, less articles, then the preposition must end them.
-    let mut before: Vec<&str> = text[..at].split_whitespace().collect();
+    candidates.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    candidates
+        .into_iter()
+        .find_map(|(_, at, receptacle)| subject_before(&text[..at]).map(|w| (w, receptacle)))
+}
+
+/// What a rule is about, from the words before its receptacle: they must end with a
+/// preposition (and maybe an article and one more word); the subject is what precedes it,
+/// less the verbs around it.
+fn subject_before(text: &str) -> Option<String> {
+    let mut before: Vec<&str> = text.split_whitespace().collect();
     while before
         .last()
         .is_some_and(|w| matches!(*w, "the" | "a" | "an" | "my" | "our" | "your"))
@@ -152,7 +156,7 @@ fn rule_in(clause: &str, receptacles: &[Receptacle]) -> Option<(String, usize)> 
             || (j > 0
                 && PREPOSITIONS.contains(&format!("{} {}", before[j - 1], before[j]).as_str()))
     })?;
-    // Only the last few words may sit between the preposition and the receptacle.
+    // Only one word may sit between the preposition and the receptacle.
     if before.len() - prep_at > 2 {
         return None;
     }
@@ -169,7 +173,7 @@ fn rule_in(clause: &str, receptacles: &[Receptacle]) -> Option<(String, usize)> 
     if what.is_empty() {
         return None;
     }
-    Some((what.join(" "), receptacle))
+    Some(what.join(" "))
 }
 
 /// "ones" takes the noun of the rule before ("dark ones" after "light clothes" is "dark

@@ -32,6 +32,7 @@ mod criteria;
 mod embed;
 mod embedded;
 mod error;
+mod examples_bench;
 mod fallback;
 mod household;
 mod housekeep;
@@ -45,6 +46,9 @@ pub use criteria::{CRITERIA, Criterion, criteria_in};
 pub use embed::{Embedder, Embedding, MODEL_DIR_ENV, MODEL_FILES, cosine, find_model_dir};
 pub use embedded::{EMBEDDED_NAME, EmbeddedReasoner};
 pub use error::ReasonError;
+pub use examples_bench::{
+    ExamplesReport, ExamplesScore, Scenario, WRONG_VOTES, examples_benchmark, examples_scenarios,
+};
 pub use fallback::FallbackReasoner;
 pub use household::{HouseholdPrior, NEIGHBOURS};
 pub use housekeep::{

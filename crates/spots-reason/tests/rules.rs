@@ -216,3 +216,34 @@ fn development_set_floor() {
     eprintln!("rules-dev accuracy (mean over scenarios): {mean:.3}");
     assert!(mean >= 0.85, "rules-dev accuracy {mean:.3}");
 }
+
+/// On the development scenarios that have an instruction, the instruction helps: accuracy
+/// with it is higher than with it removed, and never lower on any scenario.
+#[test]
+fn instructions_help_and_never_hurt_on_the_development_set() {
+    let Some(r) = common::reasoner() else { return };
+    let d = dev();
+    let (mut with, mut without, mut n) = (0usize, 0usize, 0usize);
+    for s in d.scenarios.iter().filter(|s| !s.instruction.is_empty()) {
+        let (mut w, mut wo) = (0, 0);
+        for h in &s.held_out {
+            let a = r.rank(&query(s, &h.target, &s.instruction)).expect("ranks");
+            let b = r.rank(&query(s, &h.target, "")).expect("ranks");
+            w += usize::from(a.ranked[0].name == h.answer);
+            wo += usize::from(b.ranked[0].name == h.answer);
+        }
+        assert!(
+            w >= wo,
+            "{:?}: {w} right with the instruction, {wo} without",
+            s.instruction
+        );
+        with += w;
+        without += wo;
+        n += s.held_out.len();
+    }
+    eprintln!("with instructions {with}/{n}, without {without}/{n}");
+    assert!(
+        n > 0 && with > without,
+        "with {with}, without {without} of {n}"
+    );
+}
