@@ -123,8 +123,8 @@ def reason(
     """Ranks the receptacles of reasoning queries (docs/reasoning.md), without physics.
 
     Args:
-        query: a query dict (``target``, ``receptacles``, ``instruction``), a list of them,
-            or the path of a query file holding one or an array.
+        query: a query dict (``target``, ``receptacles``, ``instruction``, optional ``id``),
+            a list of them, or the path of a query file holding one or an array.
         reasoner: ``"embedded"`` (offline, the default), ``"llm"`` (falls back to embedded
             with a warning, also when ``SPOTS_LLM_MODEL`` is unset) or ``"llm-strict"``.
         llm_timeout: seconds one LLM request may take (overrides ``SPOTS_LLM_TIMEOUT``,
@@ -134,7 +134,8 @@ def reason(
 
     Returns:
         One ranking per query, in order: ``{"reasoner", "ranked": [{"name", "score",
-        "rationale"}, ...] best first, "tokens", "prompt", "reply", "warnings"}``.
+        "rationale"}, ...] best first, "tokens", "prompt", "reply", "warnings"}``, with the
+        query's ``"id"`` when it has one.
 
     Raises:
         SceneError: a malformed query (``.field`` names it, e.g. ``receptacles[1].label``).

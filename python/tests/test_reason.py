@@ -68,3 +68,23 @@ def test_verify_with_the_embedded_reasoner() -> None:
         QUERIES.parent / "scenes" / "dish_rack_large.json", samples=3, reasoner="none"
     )
     assert none.reasoning is None and (none.candidates.reasonableness == 0.0).all()
+
+
+def test_query_id_is_echoed_and_instruction_rules_apply_per_object() -> None:
+    recs = [{"name": "basket", "label": "basket"}, {"name": "drawer", "label": "drawer"}]
+    instruction = "Put clothes in the basket and toys in the drawer."
+    rankings = spots.reason(
+        [
+            {
+                "id": "q-shirt",
+                "target": {"label": "shirt"},
+                "receptacles": recs,
+                "instruction": instruction,
+            },
+            {"target": {"label": "teddy bear"}, "receptacles": recs, "instruction": instruction},
+        ]
+    )
+    assert rankings[0]["id"] == "q-shirt"
+    assert "id" not in rankings[1]
+    assert [r["ranked"][0]["name"] for r in rankings] == ["basket", "drawer"]
+    assert "clothes in the basket" in rankings[0]["ranked"][0]["rationale"]
