@@ -386,13 +386,29 @@ fn reason_echoes_ids_writes_json_atomically_and_names_queries_in_warnings() {
     )
     .expect("write");
     let out = dir.path().join("answers.json");
-    let o = cli(&["reason", q.to_str().expect("utf-8"), "--json", out.to_str().expect("utf-8")]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = cli(&[
+        "reason",
+        q.to_str().expect("utf-8"),
+        "--json",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("query [0] (id \"kitchen-1\"): novel -> shelf"), "{stdout}");
+    assert!(
+        stdout.contains("query [0] (id \"kitchen-1\"): novel -> shelf"),
+        "{stdout}"
+    );
     assert!(stdout.contains("wrote 2 answers"), "{stdout}");
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("warning: query [1] (id \"kitchen-2\"):"), "{stderr}");
+    assert!(
+        stderr.contains("warning: query [1] (id \"kitchen-2\"):"),
+        "{stderr}"
+    );
     let answers: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).expect("answers")).expect("json");
     assert_eq!(answers[0]["id"], "kitchen-1");
@@ -407,12 +423,23 @@ fn reason_echoes_ids_writes_json_atomically_and_names_queries_in_warnings() {
         .collect();
     assert!(left.is_empty(), "{left:?}");
     // A bad id is bad input, named with its line and column; nothing is written.
-    std::fs::write(&q, r#"{"id": "", "target": {"label": "apple"}, "receptacles": [{"name": "a", "label": "b"}]}"#)
-        .expect("write");
+    std::fs::write(
+        &q,
+        r#"{"id": "", "target": {"label": "apple"}, "receptacles": [{"name": "a", "label": "b"}]}"#,
+    )
+    .expect("write");
     let out2 = dir.path().join("never.json");
-    let o = cli(&["reason", q.to_str().expect("utf-8"), "--json", out2.to_str().expect("utf-8")]);
+    let o = cli(&[
+        "reason",
+        q.to_str().expect("utf-8"),
+        "--json",
+        out2.to_str().expect("utf-8"),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("id: id is empty") && stderr.contains("line 1"), "{stderr}");
+    assert!(
+        stderr.contains("id: id is empty") && stderr.contains("line 1"),
+        "{stderr}"
+    );
     assert!(!out2.exists());
 }

@@ -36,6 +36,11 @@ pub struct LlmArgs {
     /// SPOTS_LLM_BUDGET; default 90; at most 3600).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub llm_budget: Option<f64>,
+    /// TidyBot's two-step prompt: first summarise what each receptacle holds into a rule,
+    /// then place the object with those rules (overrides SPOTS_LLM_SUMMARIZE; off by
+    /// default). Each answer's `steps` gives the tokens of both steps.
+    #[arg(long)]
+    pub llm_summarize: bool,
 }
 
 impl LlmArgs {
@@ -44,10 +49,15 @@ impl LlmArgs {
     /// # Errors
     /// A value that is not a number of seconds above 0 and at most 3600 (exit 2).
     pub fn options(&self) -> Result<LlmOptions, CliError> {
-        LlmOptions::from_secs(self.llm_timeout, self.llm_budget).map_err(|(which, why)| {
-            let flag = ["--llm-timeout", "--llm-budget"][which.min(1)];
-            CliError::input(anyhow::anyhow!("{flag}: {why}"))
-        })
+        let mut options =
+            LlmOptions::from_secs(self.llm_timeout, self.llm_budget).map_err(|(which, why)| {
+                let flag = ["--llm-timeout", "--llm-budget"][which.min(1)];
+                CliError::input(anyhow::anyhow!("{flag}: {why}"))
+            })?;
+        if self.llm_summarize {
+            options.summarize = Some(true);
+        }
+        Ok(options)
     }
 }
 

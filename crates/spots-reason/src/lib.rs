@@ -58,12 +58,12 @@ pub use housekeep::{
 pub use instruction::{PlacementRule, placement_rules};
 pub use llm::{
     BUDGET_ENV, DEFAULT_BASE_URL, LlmConfig, LlmOptions, LlmReasoner, MAX_LLM_SECONDS,
-    MAX_REPLY_BYTES, TIMEOUT_ENV, build_prompt, parse_reply,
+    MAX_REPLY_BYTES, SUMMARIZE_ENV, TIMEOUT_ENV, build_prompt, parse_reply,
 };
 pub use query::{
     ObjectDesc, QueryFile, ReasonQuery, Receptacle, load_queries, parse_queries, query_file_schema,
 };
-pub use ranking::{RankedReceptacle, Ranking, TokenUsage, answer};
+pub use ranking::{RankedReceptacle, Ranking, StepTokens, TokenUsage, answer};
 
 /// Something that ranks the receptacles of a query.
 ///

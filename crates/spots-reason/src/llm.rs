@@ -33,6 +33,21 @@ pub const TIMEOUT_ENV: &str = "SPOTS_LLM_TIMEOUT";
 /// Environment variable of the total budget per query in seconds ([`LlmConfig::total_budget`]).
 pub const BUDGET_ENV: &str = "SPOTS_LLM_BUDGET";
 
+/// Environment variable that turns on the two-step (summarise, then place) prompt:
+/// [`LlmConfig::summarize`].
+pub const SUMMARIZE_ENV: &str = "SPOTS_LLM_SUMMARIZE";
+
+/// The longest summary kept from the first step, in characters.
+const MAX_SUMMARY_CHARS: usize = 2000;
+/// Summaries kept per reasoner (one per distinct set of receptacles); the cache is emptied
+/// when full.
+const MAX_SUMMARIES: usize = 256;
+
+const SUMMARY_PROMPT: &str = "You help a robot tidy a home. Each receptacle below already \
+holds some objects. For each receptacle, say in a few words what kind of object belongs there, \
+as a general rule that also covers objects not listed (e.g. \"breakfast foods\", \"light-coloured \
+clothes\"). Reply with one line per receptacle, \"<name>: <rule>\", and nothing else.";
+
 /// How many `{`/`[` positions of a reply are tried as the start of its JSON; bounds the
 /// parsing work on a reply full of brackets.
 const MAX_JSON_STARTS: usize = 64;
@@ -72,6 +87,11 @@ pub struct LlmConfig {
     /// Ask for `response_format: json_schema`. When the endpoint rejects it (HTTP 400) the
     /// request is repeated once without it, and the reply is parsed tolerantly.
     pub structured_output: bool,
+    /// TidyBot's two-step prompt: when receptacles hold objects, first ask the model to
+    /// summarise what each holds into a rule, then rank with those rules in the prompt. The
+    /// summary of one set of receptacles is asked once and reused by later queries on the
+    /// same receptacles. Off by default; `SPOTS_LLM_SUMMARIZE=1` or `--llm-summarize`.
+    pub summarize: bool,
 }
 
 impl std::fmt::Debug for LlmConfig {
@@ -87,6 +107,7 @@ impl std::fmt::Debug for LlmConfig {
             .field("temperature", &self.temperature)
             .field("max_tokens", &self.max_tokens)
             .field("structured_output", &self.structured_output)
+            .field("summarize", &self.summarize)
             .finish()
     }
 }
@@ -106,6 +127,7 @@ impl LlmConfig {
             temperature: 0.0,
             max_tokens: 400,
             structured_output: true,
+            summarize: false,
         }
     }
 
@@ -191,6 +213,18 @@ impl LlmConfig {
         if let Some(b) = seconds(BUDGET_ENV)? {
             config.total_budget = b;
         }
+        if let Some(v) = get(SUMMARIZE_ENV) {
+            config.summarize = match v.trim().to_lowercase().as_str() {
+                "1" | "true" | "yes" | "on" => true,
+                "0" | "false" | "no" | "off" => false,
+                _ => {
+                    return Err(ReasonError::LlmConfig(format!(
+                        "{SUMMARIZE_ENV}: expected 1 or 0 (true/false), got {}",
+                        excerpt_n(v.trim(), 100)
+                    )));
+                }
+            };
+        }
         Ok(config)
     }
 
@@ -234,6 +268,8 @@ pub struct LlmOptions {
     pub request_timeout: Option<Duration>,
     /// Overrides [`LlmConfig::total_budget`].
     pub total_budget: Option<Duration>,
+    /// Overrides [`LlmConfig::summarize`].
+    pub summarize: Option<bool>,
 }
 
 impl LlmOptions {
@@ -251,6 +287,7 @@ impl LlmOptions {
         Ok(Self {
             request_timeout: check(0, timeout)?,
             total_budget: check(1, budget)?,
+            summarize: None,
         })
     }
 
@@ -262,6 +299,9 @@ impl LlmOptions {
         }
         if let Some(b) = self.total_budget {
             config.total_budget = b;
+        }
+        if let Some(s) = self.summarize {
+            config.summarize = s;
         }
         config
     }
@@ -562,6 +602,8 @@ pub struct LlmReasoner {
     name: String,
     client: reqwest::Client,
     runtime: tokio::runtime::Runtime,
+    /// Summaries of the first step, by receptacle set (see [`LlmConfig::summarize`]).
+    summaries: std::sync::Mutex<std::collections::HashMap<String, String>>,
 }
 
 impl std::fmt::Debug for LlmReasoner {
@@ -600,6 +642,7 @@ impl LlmReasoner {
             config,
             client,
             runtime,
+            summaries: std::sync::Mutex::new(std::collections::HashMap::new()),
         })
     }
 
@@ -651,12 +694,22 @@ impl LlmReasoner {
         query: &ReasonQuery,
         deadline: Instant,
     ) -> Result<Ranking, ReasonError> {
-        let user = build_prompt(query);
+        let mut tokens = TokenUsage::default();
+        let mut steps = Vec::new();
+        let mut summary_prompt = None;
+        let mut user = build_prompt(query);
+        if self.config.summarize && query.receptacles.iter().any(|r| !r.contents.is_empty()) {
+            let (summary, prompt, step) = self.summarize(client, query, deadline).await?;
+            tokens += step.tokens;
+            steps.push(step);
+            user =
+                format!("Rules of this home, from what the receptacles hold:\n{summary}\n{user}");
+            summary_prompt = prompt;
+        }
         let mut messages = vec![
             json!({"role": "system", "content": SYSTEM_PROMPT}),
             json!({"role": "user", "content": user}),
         ];
-        let mut tokens = TokenUsage::default();
         let mut warnings = Vec::new();
         let mut structured = self.config.structured_output;
         let mut last_problem = String::new();
@@ -672,12 +725,30 @@ impl LlmReasoner {
                 )
                 .await?;
             tokens += completion.usage;
+            // Steps are reported when there was a first step.
+            if !steps.is_empty() {
+                match steps
+                    .iter_mut()
+                    .find(|s: &&mut crate::StepTokens| s.step == "place")
+                {
+                    Some(s) => s.tokens += completion.usage,
+                    None => steps.push(crate::StepTokens {
+                        step: "place".into(),
+                        tokens: completion.usage,
+                        cached: false,
+                    }),
+                }
+            }
             let problem = match self.parse(&completion.content) {
                 Ok(entries) => match to_ranked(query, &entries, &mut warnings) {
                     Ok(ranked) => {
                         let mut ranking = Ranking::new(self.name.clone(), ranked);
                         ranking.tokens = tokens;
-                        ranking.prompt = Some(format!("{SYSTEM_PROMPT}\n\n{user}"));
+                        ranking.steps = steps;
+                        ranking.prompt = Some(match &summary_prompt {
+                            Some(first) => format!("{first}\n\n---\n\n{SYSTEM_PROMPT}\n\n{user}"),
+                            None => format!("{SYSTEM_PROMPT}\n\n{user}"),
+                        });
                         ranking.reply = Some(completion.content);
                         if round > 0 {
                             warnings.push(format!(
@@ -706,6 +777,95 @@ impl LlmReasoner {
         Err(ReasonError::LlmReply(format!(
             "rejected twice; last problem: {last_problem}"
         )))
+    }
+
+    /// The first step of the two-step prompt: the rules of the receptacles' contents, from
+    /// the cache or asked for. Returns the summary, the prompt sent (`None` when cached) and
+    /// the step's tokens.
+    async fn summarize(
+        &self,
+        client: &reqwest::Client,
+        query: &ReasonQuery,
+        deadline: Instant,
+    ) -> Result<(String, Option<String>, crate::StepTokens), ReasonError> {
+        let key = serde_json::to_string(&query.receptacles).unwrap_or_default();
+        let cached = self
+            .summaries
+            .lock()
+            .ok()
+            .and_then(|c| c.get(&key).cloned());
+        if let Some(summary) = cached {
+            return Ok((
+                summary,
+                None,
+                crate::StepTokens {
+                    step: "summarize".into(),
+                    tokens: TokenUsage::default(),
+                    cached: true,
+                },
+            ));
+        }
+        let mut user = String::from("Receptacles:\n");
+        for r in &query.receptacles {
+            let _ = write!(
+                user,
+                "- {}: {}",
+                r.name,
+                described_text(&r.label, &r.attributes)
+            );
+            if r.contents.is_empty() {
+                user.push_str("; holds nothing yet");
+            } else {
+                let contents: Vec<String> = r
+                    .contents
+                    .iter()
+                    .map(|c| described_text(&c.label, &c.attributes))
+                    .collect();
+                let _ = write!(user, "; holds {}", contents.join(", "));
+            }
+            user.push('\n');
+        }
+        let messages = vec![
+            json!({"role": "system", "content": SUMMARY_PROMPT}),
+            json!({"role": "user", "content": user}),
+        ];
+        let mut warnings = Vec::new();
+        let completion = self
+            .complete(
+                client,
+                query,
+                &messages,
+                &mut false,
+                &mut warnings,
+                deadline,
+            )
+            .await?;
+        let summary: String = completion
+            .content
+            .trim()
+            .chars()
+            .take(MAX_SUMMARY_CHARS)
+            .collect();
+        if summary.is_empty() {
+            return Err(ReasonError::LlmReply(
+                "the summary (first step) is empty".into(),
+            ));
+        }
+        if let Ok(mut c) = self.summaries.lock() {
+            if c.len() >= MAX_SUMMARIES {
+                c.clear();
+            }
+            c.insert(key, summary.clone());
+        }
+        Ok((
+            summary,
+            Some(format!("{SUMMARY_PROMPT}\n\n{user}")),
+            crate::StepTokens {
+                step: "summarize".into(),
+                tokens: completion.usage,
+                cached: false,
+            },
+        ))
     }
 
     /// One chat completion, with retries on 429, 5xx, timeouts and connection errors.

@@ -27,6 +27,18 @@ impl std::ops::AddAssign for TokenUsage {
     }
 }
 
+/// Tokens of one step of a reasoner that asks more than once (the LLM reasoner's two-step
+/// prompt: `summarize`, then `place`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StepTokens {
+    /// The step: `summarize` or `place`.
+    pub step: String,
+    /// Tokens it used (zero when `cached`).
+    pub tokens: TokenUsage,
+    /// Whether its answer came from the reasoner's cache instead of a request.
+    pub cached: bool,
+}
+
 /// One receptacle's place in a ranking.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RankedReceptacle {
@@ -49,8 +61,11 @@ pub struct Ranking {
     pub reasoner: String,
     /// All receptacles, best first; equal scores are ordered by name.
     pub ranked: Vec<RankedReceptacle>,
-    /// Tokens used.
+    /// Tokens used, all steps together.
     pub tokens: TokenUsage,
+    /// Tokens per step, for reasoners that ask in steps; empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub steps: Vec<StepTokens>,
     /// The prompt sent, for reasoners that send one.
     #[serde(default)]
     pub prompt: Option<String>,
@@ -72,6 +87,7 @@ impl Ranking {
             reasoner: reasoner.into(),
             ranked: entries,
             tokens: TokenUsage::default(),
+            steps: Vec::new(),
             prompt: None,
             reply: None,
             warnings: Vec::new(),

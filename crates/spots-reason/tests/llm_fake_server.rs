@@ -952,3 +952,73 @@ fn env_report() {
         Err(e) => println!("REPORT err {e}"),
     }
 }
+
+#[test]
+fn two_step_prompt_summarises_once_then_places_and_reports_both_steps() {
+    let summary = "lower: books\nupper: glassware";
+    let server = FakeServer::start(vec![
+        chat(summary, 30, 10),
+        chat(GOOD, 50, 20),
+        chat(GOOD, 52, 21),
+    ]);
+    let mut c = config(&server);
+    c.summarize = true;
+    let r = LlmReasoner::new(c).expect("reasoner");
+    let first = r.rank(&query()).expect("ranks");
+    assert_eq!(first.ranked[0].name, "lower");
+    assert_eq!(first.tokens.prompt, 80);
+    assert_eq!(first.tokens.completion, 30);
+    let steps: Vec<(&str, u64, bool)> = first
+        .steps
+        .iter()
+        .map(|s| (s.step.as_str(), s.tokens.total(), s.cached))
+        .collect();
+    assert_eq!(steps, [("summarize", 40, false), ("place", 70, false)]);
+    let reqs = server.requests();
+    assert_eq!(reqs.len(), 2);
+    // Step 1 asks for rules from the contents, without the ranking schema.
+    let sys = reqs[0].body["messages"][0]["content"]
+        .as_str()
+        .expect("system");
+    assert!(sys.contains("what kind of object belongs there"), "{sys}");
+    let u1 = reqs[0].body["messages"][1]["content"]
+        .as_str()
+        .expect("user");
+    assert!(u1.contains("- lower: shelf tier; holds book"), "{u1}");
+    assert!(reqs[0].body.get("response_format").is_none());
+    // Step 2 places the target with the rules in its prompt.
+    let u2 = reqs[1].body["messages"][1]["content"]
+        .as_str()
+        .expect("user");
+    assert!(
+        u2.contains("Rules of this home") && u2.contains(summary),
+        "{u2}"
+    );
+    assert!(u2.contains("Object: book (genre: novel)"), "{u2}");
+    let prompt = first.prompt.as_deref().expect("prompt");
+    assert!(
+        prompt.contains("what kind of object belongs there")
+            && prompt.contains("Rules of this home")
+    );
+    // The same receptacles again: the summary is reused, only the placement is asked.
+    let again = r.rank(&query()).expect("ranks");
+    assert_eq!(server.requests().len(), 3);
+    let steps: Vec<(&str, u64, bool)> = again
+        .steps
+        .iter()
+        .map(|s| (s.step.as_str(), s.tokens.total(), s.cached))
+        .collect();
+    assert_eq!(steps, [("summarize", 0, true), ("place", 73, false)]);
+    // Without contents there is nothing to summarise: one request, no steps.
+    let server = FakeServer::start(vec![chat(GOOD, 5, 5)]);
+    let mut c = config(&server);
+    c.summarize = true;
+    let r = LlmReasoner::new(c).expect("reasoner");
+    let mut q = query();
+    for rec in &mut q.receptacles {
+        rec.contents.clear();
+    }
+    let plain = r.rank(&q).expect("ranks");
+    assert_eq!(server.requests().len(), 1);
+    assert!(plain.steps.is_empty());
+}
