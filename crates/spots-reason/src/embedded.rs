@@ -63,9 +63,13 @@ const ATTRIBUTE_MARGIN: f64 = 0.15;
 /// Weight of the household prior (a vote share in [0, 1]) for a receptacle without
 /// examples.
 const PRIOR_WEIGHT: f64 = 3.0;
-/// The same for a receptacle with examples: the household's own examples weigh more than
-/// other households' votes.
+/// The same for a receptacle with examples, when the examples do not decide (see
+/// [`DECISIVE_LEAD`]): the household's own examples weigh more than other households' votes.
 const PRIOR_WEIGHT_WITH_EXAMPLES: f64 = 1.0;
+/// The lead (in rule score) of the best receptacle's examples over the next at which the
+/// examples decide alone and the prior no longer counts; below it the prior counts in
+/// proportion.
+const DECISIVE_LEAD: f64 = 0.2;
 
 /// The default reasoner: sentence embeddings plus attribute matching. See the module docs.
 ///
@@ -170,7 +174,7 @@ impl EmbeddedReasoner {
         target_text: &str,
         r: &Receptacle,
         prior: Option<&(&PriorState, Vec<f64>)>,
-    ) -> Result<(f64, String), ReasonError> {
+    ) -> Result<(f64, f64, String), ReasonError> {
         let place = receptacle_text(r);
         let fit = self
             .embedder
@@ -189,7 +193,7 @@ impl EmbeddedReasoner {
             label_why.push_str(&format!("; household votes {p:.2} (nearest: {nearest:?})"));
         }
         if r.contents.is_empty() {
-            return Ok((label + PRIOR_WEIGHT * vote, label_why));
+            return Ok((label + PRIOR_WEIGHT * vote, 0.0, label_why));
         }
         // The rule of a receptacle is what its contents have in common: the mean direction
         // of their "Where do you keep the ...?" embeddings. The target is scored against that
@@ -235,11 +239,10 @@ impl EmbeddedReasoner {
             .take(CONTENT_NAMED)
             .map(|s| s.1.as_str())
             .collect();
-        let score = LABEL_WEIGHT * label
-            + (1.0 - LABEL_WEIGHT) * contents
-            + PRIOR_WEIGHT_WITH_EXAMPLES * vote;
+        let score = LABEL_WEIGHT * label + (1.0 - LABEL_WEIGHT) * contents;
         Ok((
             score,
+            vote,
             format!(
                 "{target_text:?} fits what {:?} holds (like {}): {contents:.2}; {label_why}",
                 r.name,
@@ -555,10 +558,30 @@ impl Reasoner for EmbeddedReasoner {
         let mut warnings = Vec::new();
 
         let prior = self.prior_similarities(&target_text, query)?;
-        let mut related = Vec::with_capacity(query.receptacles.len());
+        let mut scored = Vec::with_capacity(query.receptacles.len());
         for r in &query.receptacles {
-            related.push(self.relatedness(&target_text, r, prior.as_ref())?);
+            scored.push(self.relatedness(&target_text, r, prior.as_ref())?);
         }
+        // Where the receptacles hold examples, the household's own rule decides when it is
+        // clear; other households' votes (the prior) weigh in as the examples' lead between
+        // the two best receptacles shrinks below `DECISIVE_LEAD`.
+        let mut with_examples: Vec<f64> = query
+            .receptacles
+            .iter()
+            .zip(&scored)
+            .filter(|(r, _)| !r.contents.is_empty())
+            .map(|(_, s)| s.0)
+            .collect();
+        with_examples.sort_by(|a, b| b.total_cmp(a));
+        let lead = match with_examples.as_slice() {
+            [a, b, ..] => a - b,
+            _ => 0.0,
+        };
+        let prior_weight = PRIOR_WEIGHT_WITH_EXAMPLES * (1.0 - (lead / DECISIVE_LEAD).min(1.0));
+        let related: Vec<(f64, String)> = scored
+            .into_iter()
+            .map(|(score, vote, why)| (score + prior_weight * vote, why))
+            .collect();
 
         // Per-object rules of the instruction ("clothes in the basket, toys in the drawer"):
         // the one that matches the target decides. When the instruction has such rules, its
@@ -790,10 +813,17 @@ fn without_lone_shared_words(target: &str, example: &str, all: &[String]) -> Opt
     // of "dirty plate" for a "dirty fork") is a property the rule may be about.
     let words = split(example);
     let last = words.len().saturating_sub(1);
+    // The example is the same kind of thing when the shared word is the target's head too
+    // and the example adds nothing to it ("batteries" for "AA batteries"); it is another
+    // kind when it adds a modifier the target lacks ("compostable fork" for "fork") or when
+    // the shared word is not what the target is ("crackers" for a "lobster cracker tool").
+    let target_head = target_words.last().cloned().unwrap_or_default();
+    let adds = words.iter().any(|w| !target_words.contains(&stem(w)));
+    let other_kind = |w: &str| stem(w) != target_head || adds;
     let kept: Vec<&str> = words
         .iter()
         .enumerate()
-        .filter(|(i, w)| *i != last || !lone(w))
+        .filter(|(i, w)| *i != last || !(lone(w) && other_kind(w)))
         .map(|(_, w)| w.as_str())
         .collect();
     if others.is_empty() || kept.len() == words.len() {
