@@ -108,9 +108,7 @@ impl EmbeddedReasoner {
     pub fn with_embedder(embedder: Embedder) -> Result<Self, ReasonError> {
         Ok(Self {
             embedder: Arc::new(embedder),
-            prior: Some(Arc::new(PriorState::new(Arc::new(
-                HouseholdPrior::builtin()?,
-            )))),
+            prior: Some(Arc::new(PriorState::builtin()?)),
         })
     }
 
@@ -122,6 +120,12 @@ impl EmbeddedReasoner {
             embedder: Arc::clone(&self.embedder),
             prior: prior.map(|p| Arc::new(PriorState::new(Arc::new(p)))),
         }
+    }
+
+    /// The question ("Where do you keep the {object}?") the household prior embeds for an
+    /// object, as `examples/household_embeddings.rs` writes it.
+    pub fn prior_question(object: &str) -> String {
+        question(object)
     }
 
     /// The household prior in use, if any.
@@ -154,10 +158,21 @@ impl EmbeddedReasoner {
         let questions = match state.questions.get() {
             Some(q) => q,
             None => {
-                let mut q = Vec::with_capacity(state.table.objects().len());
-                for o in state.table.objects() {
-                    q.push(self.embedder.embed(&question(o))?);
-                }
+                let objects = state.table.objects();
+                let first = match objects.first() {
+                    Some(o) => self.embedder.embed(&question(o))?,
+                    None => return Ok(None),
+                };
+                let q = match state.shipped_questions(&first) {
+                    Some(q) => q,
+                    None => {
+                        let mut q = Vec::with_capacity(objects.len());
+                        for o in objects {
+                            q.push(self.embedder.embed(&question(o))?);
+                        }
+                        q
+                    }
+                };
                 state.questions.get_or_init(|| q)
             }
         };

@@ -27,6 +27,18 @@ pub const NEIGHBOURS: usize = 40;
 /// The built-in vote table (see the module docs).
 const BUILTIN: &str = include_str!("../../../assets/reasoning/household-votes.json");
 
+/// The built-in table's question embeddings ("Where do you keep the {object}?"), in object
+/// order, as little-endian `f32`, [`EMBEDDING_DIM`] a question: computed once by
+/// `cargo run -p spots-reason --release --example household_embeddings`, so that a new
+/// reasoner need not embed 137 questions (about 1.5 s) before its first answer. They are used
+/// only if the installed model gives the same embedding for the first question (see
+/// [`PriorState`]); a test checks them all.
+const BUILTIN_QUESTIONS: &[u8] =
+    include_bytes!("../../../assets/reasoning/household-questions.f32");
+
+/// Dimensions of an all-MiniLM-L6-v2 embedding.
+pub const EMBEDDING_DIM: usize = 384;
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct VoteFile {
@@ -244,14 +256,46 @@ impl HouseholdPrior {
 pub(crate) struct PriorState {
     pub(crate) table: Arc<HouseholdPrior>,
     pub(crate) questions: std::sync::OnceLock<Vec<crate::Embedding>>,
+    /// Precomputed question embeddings for this table, if it is the built-in one.
+    pub(crate) shipped: Option<&'static [u8]>,
 }
 
 impl PriorState {
+    /// A table whose question embeddings are computed on first use.
     pub(crate) fn new(table: Arc<HouseholdPrior>) -> Self {
         Self {
             table,
             questions: std::sync::OnceLock::new(),
+            shipped: None,
         }
+    }
+
+    /// The built-in table, with its precomputed question embeddings.
+    pub(crate) fn builtin() -> Result<Self, ReasonError> {
+        Ok(Self {
+            shipped: Some(BUILTIN_QUESTIONS),
+            ..Self::new(Arc::new(HouseholdPrior::builtin()?))
+        })
+    }
+
+    /// The precomputed embeddings, if there are as many as the table has objects and the
+    /// first equals `first` (the installed model's embedding of the first question) to
+    /// within 1e-4 in cosine; `None` otherwise (then they are computed).
+    pub(crate) fn shipped_questions(&self, first: &[f32]) -> Option<Vec<crate::Embedding>> {
+        let bytes = self.shipped?;
+        let n = self.table.objects().len();
+        if bytes.len() != n * EMBEDDING_DIM * 4 || first.len() != EMBEDDING_DIM {
+            return None;
+        }
+        let all: Vec<crate::Embedding> = bytes
+            .chunks_exact(EMBEDDING_DIM * 4)
+            .map(|q| {
+                q.chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect()
+            })
+            .collect();
+        (crate::cosine(&all[0], first) >= 1.0 - 1e-4).then_some(all)
     }
 }
 

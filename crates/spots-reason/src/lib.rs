@@ -50,7 +50,7 @@ pub use examples_bench::{
     ExamplesReport, ExamplesScore, Scenario, WRONG_VOTES, examples_benchmark, examples_scenarios,
 };
 pub use fallback::FallbackReasoner;
-pub use household::{HouseholdPrior, NEIGHBOURS};
+pub use household::{EMBEDDING_DIM, HouseholdPrior, NEIGHBOURS};
 pub use housekeep::{
     HousekeepOptions, HousekeepReport, RELEVANT_VOTES, RoomScore, average_precision, housekeep_map,
     housekeep_map_folds, housekeep_map_with, housekeep_query,

@@ -112,3 +112,36 @@ fn household_prior_generalises_to_objects_it_has_not_seen() {
     );
     assert!(housekeep_map_folds(&path, &own, 1, &HousekeepOptions::default()).is_err());
 }
+
+/// The precomputed question embeddings of the built-in prior are what the installed model
+/// computes (else the reasoner would silently compute them itself, slowly).
+#[test]
+fn shipped_question_embeddings_match_the_model() {
+    let Some(reasoner) = common::reasoner() else {
+        return;
+    };
+    let bytes = std::fs::read(common::repo().join("assets/reasoning/household-questions.f32"))
+        .expect("household-questions.f32");
+    let table = HouseholdPrior::builtin().expect("built-in prior");
+    let dim = spots_reason::EMBEDDING_DIM;
+    assert_eq!(
+        bytes.len(),
+        table.objects().len() * dim * 4,
+        "one embedding per object"
+    );
+    for (o, chunk) in table.objects().iter().zip(bytes.chunks_exact(dim * 4)) {
+        let shipped: Vec<f32> = chunk
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        let fresh = reasoner
+            .embedder()
+            .embed(&spots_reason::EmbeddedReasoner::prior_question(o))
+            .expect("embeds");
+        let cos = spots_reason::cosine(&shipped, &fresh);
+        assert!(
+            cos > 1.0 - 1e-4,
+            "{o}: cosine {cos}; rerun cargo run -p spots-reason --release --example household_embeddings"
+        );
+    }
+}
