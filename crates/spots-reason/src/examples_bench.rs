@@ -19,7 +19,9 @@ use std::collections::{BTreeMap, HashSet};
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
+
+use crate::housekeep::{DatasetObject, parse_dataset};
 
 use crate::{
     EmbeddedReasoner, HouseholdPrior, ObjectDesc, RELEVANT_VOTES, ReasonError, ReasonQuery,
@@ -30,23 +32,6 @@ use crate::{
 pub const WRONG_VOTES: u32 = 3;
 /// Attempts per scenario before the generator gives up on a seed's scenario.
 const TRIES: usize = 2000;
-
-#[derive(Debug, Deserialize)]
-struct Dataset {
-    objects: Vec<DatasetObject>,
-}
-
-#[derive(Debug, Deserialize)]
-struct DatasetObject {
-    object: String,
-    rooms: BTreeMap<String, Vec<Vote>>,
-}
-
-#[derive(Debug, Deserialize)]
-struct Vote {
-    receptacle: String,
-    correct: u32,
-}
 
 /// One generated room.
 #[derive(Debug, Clone, Serialize)]
@@ -124,10 +109,7 @@ pub fn examples_scenarios(
     seed: u64,
     per_half: usize,
 ) -> Result<Vec<Scenario>, ReasonError> {
-    let data: Dataset = serde_json::from_str(text).map_err(|e| ReasonError::Json {
-        path: origin.into(),
-        message: e.to_string(),
-    })?;
+    let data = parse_dataset(text, origin.as_ref())?;
     let mut out = Vec::new();
     for half in 0..2 {
         let pool: Vec<&DatasetObject> = data
@@ -276,10 +258,7 @@ pub fn examples_benchmark(
 ) -> Result<ExamplesReport, ReasonError> {
     let scenarios = examples_scenarios(text, origin, seed, per_half)?;
     let prior = HouseholdPrior::from_housekeep(text, origin)?;
-    let data: Dataset = serde_json::from_str(text).map_err(|e| ReasonError::Json {
-        path: origin.into(),
-        message: e.to_string(),
-    })?;
+    let data = parse_dataset(text, origin.as_ref())?;
     let halves: Vec<HouseholdPrior> = (0..2)
         .map(|h| {
             let held: HashSet<&str> = data

@@ -135,24 +135,7 @@ impl HouseholdPrior {
     /// # Errors
     /// [`ReasonError::Json`] when the text is not such a file.
     pub fn from_housekeep(text: &str, origin: &str) -> Result<Self, ReasonError> {
-        #[derive(Deserialize)]
-        struct File {
-            objects: Vec<Object>,
-        }
-        #[derive(Deserialize)]
-        struct Object {
-            object: String,
-            rooms: BTreeMap<String, Vec<Vote>>,
-        }
-        #[derive(Deserialize)]
-        struct Vote {
-            receptacle: String,
-            correct: u32,
-        }
-        let file: File = serde_json::from_str(text).map_err(|e| ReasonError::Json {
-            path: origin.into(),
-            message: e.to_string(),
-        })?;
+        let file = crate::housekeep::parse_dataset(text, origin.as_ref())?;
         let table = serde_json::json!({
             "source": origin,
             "derived": "correct votes",

@@ -17,21 +17,32 @@ use crate::{ObjectDesc, ReasonError, ReasonQuery, Reasoner, Receptacle};
 /// Votes (of 10) that make a receptacle relevant.
 pub const RELEVANT_VOTES: u32 = 6;
 
+/// A Housekeep annotation file (`housekeep-dev.json`): objects, rooms, votes.
 #[derive(Debug, Deserialize)]
-struct Dataset {
-    objects: Vec<DatasetObject>,
+pub(crate) struct Dataset {
+    pub(crate) objects: Vec<DatasetObject>,
 }
 
+/// One object's votes, room by room.
 #[derive(Debug, Deserialize)]
-struct DatasetObject {
-    object: String,
-    rooms: BTreeMap<String, Vec<Vote>>,
+pub(crate) struct DatasetObject {
+    pub(crate) object: String,
+    pub(crate) rooms: BTreeMap<String, Vec<Vote>>,
 }
 
+/// How many of ten annotators call `receptacle` the right place.
 #[derive(Debug, Deserialize)]
-struct Vote {
-    receptacle: String,
-    correct: u32,
+pub(crate) struct Vote {
+    pub(crate) receptacle: String,
+    pub(crate) correct: u32,
+}
+
+/// Parses a Housekeep annotation file's text; `origin` names it in errors.
+pub(crate) fn parse_dataset(text: &str, origin: &Path) -> Result<Dataset, ReasonError> {
+    serde_json::from_str(text).map_err(|e| ReasonError::Json {
+        path: origin.to_path_buf(),
+        message: e.to_string(),
+    })
 }
 
 /// The outcome of [`housekeep_map`].
@@ -174,10 +185,7 @@ fn read_dataset(path: &Path) -> Result<Dataset, ReasonError> {
         path: path.to_path_buf(),
         source,
     })?;
-    serde_json::from_str(&text).map_err(|e| ReasonError::Json {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
+    parse_dataset(&text, path)
 }
 
 /// Scores every `stride`-th object, object `i` ranked by `reasoner_for(i)`.

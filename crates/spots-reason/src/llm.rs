@@ -339,7 +339,14 @@ pub fn build_prompt(query: &ReasonQuery) -> String {
     if !instruction.is_empty() {
         let _ = writeln!(p, "Instruction: {instruction}");
     }
-    p.push_str("Receptacles:\n");
+    p.push_str(&receptacle_lines(query, false));
+    p
+}
+
+/// "Receptacles:" and one line per receptacle with what it holds; `say_empty` adds "holds
+/// nothing yet" to the empty ones.
+fn receptacle_lines(query: &ReasonQuery, say_empty: bool) -> String {
+    let mut p = String::from("Receptacles:\n");
     for r in &query.receptacles {
         let _ = write!(
             p,
@@ -354,6 +361,8 @@ pub fn build_prompt(query: &ReasonQuery) -> String {
                 .map(|c| described_text(&c.label, &c.attributes))
                 .collect();
             let _ = write!(p, "; holds {}", contents.join(", "));
+        } else if say_empty {
+            p.push_str("; holds nothing yet");
         }
         p.push('\n');
     }
@@ -805,26 +814,7 @@ impl LlmReasoner {
                 },
             ));
         }
-        let mut user = String::from("Receptacles:\n");
-        for r in &query.receptacles {
-            let _ = write!(
-                user,
-                "- {}: {}",
-                r.name,
-                described_text(&r.label, &r.attributes)
-            );
-            if r.contents.is_empty() {
-                user.push_str("; holds nothing yet");
-            } else {
-                let contents: Vec<String> = r
-                    .contents
-                    .iter()
-                    .map(|c| described_text(&c.label, &c.attributes))
-                    .collect();
-                let _ = write!(user, "; holds {}", contents.join(", "));
-            }
-            user.push('\n');
-        }
+        let user = receptacle_lines(query, true);
         let messages = vec![
             json!({"role": "system", "content": SUMMARY_PROMPT}),
             json!({"role": "user", "content": user}),
