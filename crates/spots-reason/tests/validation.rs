@@ -143,3 +143,45 @@ fn query_files_are_parsed_as_strictly_as_scenes_and_errors_say_where() {
     ));
     assert!(e.len() < 1000, "{}", e.len());
 }
+
+#[test]
+fn errors_in_an_array_of_queries_name_the_index_line_and_column() {
+    let q = |body: &str| {
+        parse_queries(body, Path::new("many.json"))
+            .expect_err(body)
+            .to_string()
+    };
+    let ok = r#"{"target": {"label": "apple"}, "receptacles": [{"name": "a", "label": "bowl"}]}"#;
+    // Unknown field, wrong type, missing field, each in the second query on line 3.
+    for (bad, field, what) in [
+        (
+            r#"{"target": {"label": "pear", "colr": "x"}, "receptacles": [{"name": "a", "label": "bowl"}]}"#,
+            "[1].target.colr",
+            "unknown field",
+        ),
+        (
+            r#"{"target": {"label": 3}, "receptacles": [{"name": "a", "label": "bowl"}]}"#,
+            "[1].target.label",
+            "invalid type",
+        ),
+        (
+            r#"{"target": {"label": "x"}}"#,
+            "[1]",
+            "missing field `receptacles`",
+        ),
+        (
+            r#"{"id": "", "target": {"label": "x"}, "receptacles": [{"name": "a", "label": "bowl"}]}"#,
+            "[1].id",
+            "id is empty",
+        ),
+    ] {
+        let e = q(&format!("[\n {ok},\n {bad}\n]"));
+        assert!(
+            e.contains("many.json")
+                && e.contains(field)
+                && e.contains(what)
+                && e.contains("line 3"),
+            "{e}"
+        );
+    }
+}
