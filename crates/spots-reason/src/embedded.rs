@@ -1,10 +1,14 @@
-//! The embedded reasoner: offline, deterministic, nothing to configure.
+//! The embedded reasoner: offline, deterministic, nothing to configure. A receptacle's score
+//! has up to five parts (`docs/reasoning.md`, "How the embedded reasoner works"):
 //!
-//! * An instruction that names a criterion (colour, shape, material, genre, category,
-//!   property, flavour, size, texture) makes it compare the target's value for that
-//!   criterion with the values of each receptacle and of its contents.
-//! * Otherwise it ranks by semantic relatedness: the cosine similarity of all-MiniLM-L6-v2
-//!   sentence embeddings of the target and of each receptacle and its contents.
+//! 1. its label: the fit of "Where do you keep the {target}?" to "In the {room}, on or in
+//!    the {receptacle}." (all-MiniLM-L6-v2 embeddings), plus a storage prior;
+//! 2. the household prior ([`HouseholdPrior`]): other households' votes for objects like the
+//!    target, where it knows every receptacle;
+//! 3. rules from examples: the target against the centroid of what the receptacle holds,
+//!    and attributes on which the contents agree (colours compared in OKLab);
+//! 4. the instruction's per-object rules ([`crate::placement_rules`]);
+//! 5. otherwise a criterion the instruction names ("sort by colour"), or its relatedness.
 
 use std::collections::BTreeMap;
 use std::path::Path;

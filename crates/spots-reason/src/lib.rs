@@ -7,7 +7,9 @@
 //!   [`EmbeddedReasoner`] (offline, deterministic, the default) and [`LlmReasoner`]
 //!   (any OpenAI-compatible chat completions endpoint). [`FallbackReasoner`] tries one and
 //!   falls back to another with a visible warning.
-//! * [`housekeep_map`] scores a reasoner on Housekeep's human annotations.
+//! * [`housekeep_map`] scores a reasoner on Housekeep's human annotations
+//!   ([`housekeep_map_folds`]: on objects the household prior has not seen), and
+//!   [`examples_benchmark`] on rooms whose receptacles hold examples.
 //!
 //! # Example
 //! ```no_run
