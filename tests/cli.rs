@@ -71,6 +71,120 @@ fn table_goes_to_stdout() {
     assert!(s.contains("quaternion [w, x, y, z]"), "{s}");
 }
 
+#[test]
+fn table_says_how_ranks_and_margins_are_read() {
+    let o = cli(&["verify", "tests/scenes/box_on_plane.json", "--quiet"]);
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.contains("ranked by density, highest first"), "{s}");
+    assert!(
+        s.contains("margin = r_s = min(1 - tilt/20 deg, 1 - drift/0.03 m)"),
+        "{s}"
+    );
+}
+
+#[test]
+fn json_dash_writes_the_result_to_stdout_and_the_table_to_stderr() {
+    let o = cli(&[
+        "verify",
+        "tests/scenes/box_on_plane.json",
+        "--quiet",
+        "--json",
+        "-",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is the JSON");
+    assert_eq!(v["stats"]["tested"], 2);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("2 candidates tested"), "{err}");
+    assert!(!root().join("-").exists(), "no file called '-'");
+    // `reason --json -` prints the answers as without the option.
+    let o = cli(&[
+        "reason",
+        "assets/queries/category_shelf_color.json",
+        "--json",
+        "-",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is the JSON");
+    assert!(v["ranked"].is_array(), "{v}");
+    // A recording cannot go to stdout.
+    let o = cli(&[
+        "verify",
+        "tests/scenes/box_on_plane.json",
+        "--quiet",
+        "--record",
+        "-",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--record"));
+}
+
+#[test]
+fn each_file_written_is_named_on_stderr() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("out.json");
+    let mcap = dir.path().join("run.mcap");
+    let o = cli(&[
+        "verify",
+        "tests/scenes/box_on_plane.json",
+        "--quiet",
+        "--json",
+        json.to_str().expect("utf-8"),
+        "--record",
+        mcap.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("wrote result: {}", json.display())),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("wrote recording: {}", mcap.display())),
+        "{err}"
+    );
+    assert!(json.is_file() && mcap.is_file());
+}
+
+#[test]
+fn no_stable_placement_exits_3_with_its_outputs_written() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("out.json");
+    let o = cli(&[
+        "verify",
+        "tests/scenes/sphere_on_slope.json",
+        "--quiet",
+        "--json",
+        json.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("no stable placement found"));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("written")).expect("json");
+    assert_eq!(v["candidates"].as_array().map(Vec::len), Some(0));
+    assert_eq!(v["stats"]["tested"], 1);
+}
+
 fn strip_timings(mut v: serde_json::Value) -> serde_json::Value {
     let stats = v["stats"].as_object_mut().expect("stats");
     for k in [
@@ -403,8 +517,11 @@ fn reason_echoes_ids_writes_json_atomically_and_names_queries_in_warnings() {
         stdout.contains("query [0] (id \"kitchen-1\"): novel -> shelf"),
         "{stdout}"
     );
-    assert!(stdout.contains("wrote 2 answers"), "{stdout}");
     let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains(&format!("wrote 2 answers: {}", out.display())),
+        "{stderr}"
+    );
     assert!(
         stderr.contains("warning: query [1] (id \"kitchen-2\"):"),
         "{stderr}"

@@ -1,7 +1,9 @@
 //! `spots-cli`: stable, sensible placement poses from the command line.
 //!
 //! Exit codes: 0 success, 2 bad input (the message names the file and field), 1 runtime
-//! failure, 130 interrupted (Ctrl-C or SIGTERM: the run stops and leaves no partial output).
+//! failure, 3 no stable placement found (`verify` and `combine`: the run finished and its
+//! outputs are written, but no candidate was stable), 130 interrupted (Ctrl-C or SIGTERM: the
+//! run stops and leaves no partial output).
 
 mod bench;
 mod compare;
@@ -51,6 +53,9 @@ enum Command {
     #[command(hide = true)]
     MujocoExport(compare::ExportArgs),
 }
+
+/// Exit code of `verify` and `combine` when the run finished but no candidate was stable.
+pub const EXIT_NO_PLACEMENT: u8 = 3;
 
 /// An error with its exit code: 2 for bad input, 1 for runtime failures.
 #[derive(Debug)]
@@ -172,20 +177,27 @@ pub fn print_out(text: &str) -> Result<(), CliError> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let found = |r: Result<verify::Found, CliError>| {
+        r.map(|f| match f {
+            verify::Found::Placements => 0,
+            verify::Found::Nothing => EXIT_NO_PLACEMENT,
+        })
+    };
+    let done = |r: Result<(), CliError>| r.map(|()| 0u8);
     let r = match cli.command {
-        Command::Verify(a) => verify::run(&a),
-        Command::Combine(a) => verify::combine(&a),
-        Command::Reason(a) => reason::run(&a),
-        Command::Plot(a) => plot::run(&a),
-        Command::Compare(a) => compare::run(&a),
-        Command::Bench(a) => bench::run(&a),
-        Command::Truth(a) => truth::run(&a),
+        Command::Verify(a) => found(verify::run(&a)),
+        Command::Combine(a) => found(verify::combine(&a)),
+        Command::Reason(a) => done(reason::run(&a)),
+        Command::Plot(a) => done(plot::run(&a)),
+        Command::Compare(a) => done(compare::run(&a)),
+        Command::Bench(a) => done(bench::run(&a)),
+        Command::Truth(a) => done(truth::run(&a)),
         #[cfg(feature = "mujoco")]
-        Command::MujocoExport(a) => compare::export(&a),
-        Command::Schema => print_out(&spots_core::schema::scene_schema_json()),
+        Command::MujocoExport(a) => done(compare::export(&a)),
+        Command::Schema => done(print_out(&spots_core::schema::scene_schema_json())),
     };
     match r {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("error: {:#}", e.error);
             ExitCode::from(e.code)

@@ -18,7 +18,8 @@ pub struct ReasonArgs {
     #[arg(long, default_value = "embedded")]
     pub reasoner: String,
     /// Write the answers (the JSON otherwise printed) to this file, atomically, and print
-    /// one line per query instead: its index, its `id` and the best receptacle.
+    /// one line per query instead: its index, its `id` and the best receptacle. `-`: print
+    /// the JSON to standard output, as without this option.
     #[arg(long, value_name = "OUT")]
     pub json: Option<PathBuf>,
     #[command(flatten)]
@@ -109,7 +110,7 @@ pub fn run(a: &ReasonArgs) -> Result<(), CliError> {
     }
     .context("serialising the ranking")
     .map_err(CliError::runtime)?;
-    let Some(out) = &a.json else {
+    let Some(out) = a.json.as_ref().filter(|p| p.as_os_str() != "-") else {
         return crate::print_out(&format!("{text}\n"));
     };
     spots_core::output::write_atomic(out, format!("{text}\n").as_bytes())?;
@@ -125,13 +126,14 @@ pub fn run(a: &ReasonArgs) -> Result<(), CliError> {
             q.target.label
         ));
     }
-    lines.push_str(&format!(
-        "wrote {} answer{} to {}\n",
+    crate::print_out(&lines)?;
+    eprintln!(
+        "wrote {} answer{}: {}",
         answers.len(),
         if answers.len() == 1 { "" } else { "s" },
         out.display()
-    ));
-    crate::print_out(&lines)
+    );
+    Ok(())
 }
 
 /// How messages name a query: `query [2] (id "kitchen-7")`, or `query` for a file of one.

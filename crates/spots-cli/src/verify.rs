@@ -19,7 +19,8 @@ pub struct VerifyArgs {
     /// Physics backend.
     #[arg(long, default_value = "rapier")]
     pub backend: String,
-    /// Write the full result as JSON to this file (atomically).
+    /// Write the full result as JSON to this file (atomically), or to standard output with
+    /// `-` (the table then goes to standard error).
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Random seed (overrides params.seed).
@@ -49,7 +50,7 @@ pub struct VerifyArgs {
     /// (docs/ray.md). Reasoning, density and samples happen in `combine`.
     #[arg(long, requires = "partial", conflicts_with_all = ["json", "record", "reasoner", "instruction", "samples"])]
     pub shard: Option<String>,
-    /// Where `--shard` writes its partial (JSON, atomically).
+    /// Where `--shard` writes its partial (JSON, atomically; `-`: standard output).
     #[arg(long, requires = "shard")]
     pub partial: Option<PathBuf>,
     /// No progress bar.
@@ -69,7 +70,8 @@ pub struct CombineArgs {
     /// Physics backend (the partials' own; it also runs the confirmation rollouts).
     #[arg(long, default_value = "rapier")]
     pub backend: String,
-    /// Write the full result as JSON to this file (atomically).
+    /// Write the full result as JSON to this file (atomically), or to standard output with
+    /// `-` (the table then goes to standard error).
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Random seed (overrides params.seed; the partials' own).
@@ -88,11 +90,41 @@ pub struct CombineArgs {
     pub llm: crate::reason::LlmArgs,
 }
 
+/// What a query found: the CLI exits 0 when it returns poses and
+/// [`crate::EXIT_NO_PLACEMENT`] (3) when no candidate was stable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Found {
+    /// At least one stable pose was returned (exit 0).
+    Placements,
+    /// The run finished, but no candidate was stable (exit 3); the outputs are written.
+    Nothing,
+}
+
+impl Found {
+    fn of(r: &VerifyResult) -> Self {
+        if r.candidates.is_empty() {
+            Found::Nothing
+        } else {
+            Found::Placements
+        }
+    }
+}
+
+/// `-` as an output path: standard output.
+fn is_stdout(p: &std::path::Path) -> bool {
+    p.as_os_str() == "-"
+}
+
 /// Runs `verify`.
 ///
 /// # Errors
 /// Bad input (exit 2) or runtime failures (exit 1).
-pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
+pub fn run(a: &VerifyArgs) -> Result<Found, CliError> {
+    if a.record.as_deref().is_some_and(is_stdout) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--record: an MCAP recording is binary; give a file path, not `-`"
+        )));
+    }
     if a.samples == Some(0) {
         return Err(CliError::input(anyhow::anyhow!(
             "--samples: must be at least 1"
@@ -144,14 +176,19 @@ pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
             .to_json()
             .context("serialising the partial")
             .map_err(CliError::runtime)?;
-        write_one(out, text.as_bytes(), opts.cancel.as_deref())?;
+        let shown = if is_stdout(out) {
+            crate::print_out(&format!("{text}\n"))?;
+            "standard output".to_owned()
+        } else {
+            write_one(out, text.as_bytes(), opts.cancel.as_deref())?;
+            out.display().to_string()
+        };
         eprintln!(
-            "shard {shard}: {} of {} candidates simulated, written to {}",
+            "shard {shard}: {} of {} candidates simulated, written to {shown}",
             part.rollouts.len(),
             part.candidates,
-            out.display()
         );
-        return Ok(());
+        return Ok(Found::Placements);
     }
     let run = pool.install(|| spots_core::verify(&src, backend.as_ref(), &opts, &progress))?;
     if let Some(b) = &bar {
@@ -162,8 +199,29 @@ pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
             eprintln!("warning: {w}");
         }
     }
-    crate::print_out(&table(&run.result))?;
-    write_outputs(a, &run, opts.cancel.as_deref())
+    let to_stdout = a.json.as_deref().is_some_and(is_stdout);
+    show_table(&table(&run.result), to_stdout)?;
+    write_outputs(a, &run, opts.cancel.as_deref())?;
+    if to_stdout {
+        crate::print_out(&format!("{}\n", result_json(&run.result)?))?;
+    }
+    Ok(Found::of(&run.result))
+}
+
+/// The table on standard output, or on standard error when the JSON goes to standard output.
+fn show_table(text: &str, to_stderr: bool) -> Result<(), CliError> {
+    if to_stderr {
+        eprint!("{text}");
+        Ok(())
+    } else {
+        crate::print_out(text)
+    }
+}
+
+fn result_json(r: &VerifyResult) -> Result<String, CliError> {
+    serde_json::to_string_pretty(r)
+        .context("serialising the result")
+        .map_err(CliError::runtime)
 }
 
 /// Runs `combine`.
@@ -171,7 +229,7 @@ pub fn run(a: &VerifyArgs) -> Result<(), CliError> {
 /// # Errors
 /// Bad input (exit 2: the scene, a partial, or partials that are not one query) or runtime
 /// failures (exit 1).
-pub fn combine(a: &CombineArgs) -> Result<(), CliError> {
+pub fn combine(a: &CombineArgs) -> Result<Found, CliError> {
     let backend = backend(&a.backend)?;
     let src = spots_core::load_scene(&a.scene)
         .map_err(|e| CliError::from(spots_core::SpotsError::from(e)))?;
@@ -205,14 +263,18 @@ pub fn combine(a: &CombineArgs) -> Result<(), CliError> {
             eprintln!("warning: {w}");
         }
     }
-    crate::print_out(&table(&result))?;
+    let to_stdout = a.json.as_deref().is_some_and(is_stdout);
+    show_table(&table(&result), to_stdout)?;
     if let Some(out) = &a.json {
-        let text = serde_json::to_string_pretty(&result)
-            .context("serialising the result")
-            .map_err(CliError::runtime)?;
-        write_one(out, text.as_bytes(), opts.cancel.as_deref())?;
+        let text = result_json(&result)?;
+        if to_stdout {
+            crate::print_out(&format!("{text}\n"))?;
+        } else {
+            write_one(out, text.as_bytes(), opts.cancel.as_deref())?;
+            eprintln!("wrote result: {}", out.display());
+        }
     }
-    Ok(())
+    Ok(Found::of(&result))
 }
 
 /// The backend named by `--backend`.
@@ -296,15 +358,13 @@ fn write_outputs(
                 .context("recording the run")
                 .map_err(CliError::runtime)?;
             track(&p);
-            pending.push(p);
+            pending.push((p, "recording", out.clone()));
         }
-        if let Some(out) = &a.json {
-            let text = serde_json::to_string_pretty(&run.result)
-                .context("serialising the result")
-                .map_err(CliError::runtime)?;
+        if let Some(out) = a.json.as_deref().filter(|p| !is_stdout(p)) {
+            let text = result_json(&run.result)?;
             let p = spots_core::output::prepare(out, text.as_bytes())?;
             track(&p);
-            pending.push(p);
+            pending.push((p, "result", out.to_path_buf()));
         }
         if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::SeqCst)) {
             return Err(CliError::from(spots_core::SpotsError::Cancelled));
@@ -313,18 +373,38 @@ fn write_outputs(
     })();
     let paths: Vec<_> = pending
         .iter()
-        .map(|p| p.temp_path().to_path_buf())
+        .map(|(p, _, _)| p.temp_path().to_path_buf())
         .collect();
     let result = result.and_then(|()| {
-        pending
-            .into_iter()
-            .try_for_each(|p| p.commit().map_err(CliError::from))
+        pending.into_iter().try_for_each(|(p, what, out)| {
+            p.commit().map_err(CliError::from)?;
+            eprintln!("wrote {what}: {}", out.display());
+            Ok(())
+        })
     });
     // Committed or dropped (which removes it): no longer the handler's to clean up.
     for p in &paths {
         crate::track_pending(p, false);
     }
     result
+}
+
+/// What the table's `margin` column (the stability reward `r_s`) means under `criterion`.
+fn margin_legend(criterion: &spots_core::scene::Criterion) -> String {
+    use spots_core::scene::Criterion;
+    match criterion {
+        Criterion::PoseDrift {
+            max_tilt_deg,
+            max_drift,
+        } => format!(
+            "margin = r_s = min(1 - tilt/{max_tilt_deg} deg, 1 - drift/{max_drift} m), \
+             from 0 (at a limit) to 1 (did not move)"
+        ),
+        Criterion::SpotsPaper { sigma } => format!(
+            "margin = r_s = 100 * (q_w max - q_w min) over the rollout (the paper's reward; \
+             stable while q_w stays within {sigma} of its first sample)"
+        ),
+    }
 }
 
 fn table(r: &VerifyResult) -> String {
@@ -357,6 +437,11 @@ fn table(r: &VerifyResult) -> String {
         o.push_str("no stable placement found\n");
         return o;
     }
+    let _ = writeln!(
+        o,
+        "ranked by density, highest first (the weighted kernel density the poses are drawn from); {}",
+        margin_legend(&r.params.criterion)
+    );
     let _ = writeln!(
         o,
         "{:>3} {:>6}  {:>24}  {:>34}  {:>6} {:>10}",
