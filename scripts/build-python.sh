@@ -40,6 +40,12 @@ TEST_DEPS=(
     "mypy==2.4.1"
     "ruff==0.17.5"
     "pupil-apriltags==1.0.4.post11"
+    # Pose conventions (scipy Rotation in and out) and the tqdm progress adapter.
+    "scipy==1.17.1"
+    "tqdm==4.70.1"
+    # Their types, for mypy --strict on the documented examples.
+    "scipy-stubs==1.17.1.5"
+    "types-tqdm==4.70.0.20261106"
     # spots.ray and its tests (a local two-node cluster on 127.0.0.1).
     "ray==2.60.0"
 )

@@ -32,20 +32,40 @@ from ._spots import (
     reasoner_names,
 )
 from .errors import BackendError, ReasonerError, SceneError, SpotsError, check_int
+from .poses import QuaternionOrderWarning
 from .scene import Scene, dumps_checked
+from .types import (
+    Backend,
+    CandidateRecord,
+    ProgressCallback,
+    Ranking,
+    Reasoner,
+    Reasoning,
+    Stats,
+    TestedRecord,
+)
 
 __version__: str = _spots.__version__
 
 __all__ = [
+    "Backend",
     "BackendError",
+    "CandidateRecord",
     "Candidates",
     "PoseFit",
+    "ProgressCallback",
+    "QuaternionOrderWarning",
     "Query",
+    "Ranking",
+    "Reasoner",
     "ReasonerError",
+    "Reasoning",
     "Scene",
     "SceneError",
     "SpotsError",
+    "Stats",
     "Tested",
+    "TestedRecord",
     "VerifyResult",
     "__version__",
     "backend_names",
@@ -54,6 +74,7 @@ __all__ = [
     "reason",
     "reasoner_names",
     "scene_schema",
+    "tqdm_progress",
     "verify",
     "verify_partial",
 ]
@@ -64,8 +85,8 @@ SceneLike = str | os.PathLike[str] | Mapping[str, Any] | Scene
 def verify(
     scene: SceneLike,
     *,
-    backend: str = "rapier",
-    reasoner: str | None = None,
+    backend: Backend = "rapier",
+    reasoner: Reasoner | None = None,
     seed: int | None = None,
     threads: int | None = None,
     samples: int | None = None,
@@ -73,6 +94,7 @@ def verify(
     record: str | os.PathLike[str] | None = None,
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
+    progress: ProgressCallback | None = None,
 ) -> VerifyResult:
     """Runs one placement query: candidates, rollouts, rewards, density, samples.
 
@@ -97,7 +119,18 @@ def verify(
         llm_budget: seconds one query may spend on the LLM in all, retries and waits
             included (overrides ``SPOTS_LLM_BUDGET``, default 90, at most 3600).
 
-    The GIL is released while the query runs.
+        progress: ``progress(done, total)``, called from this thread with the rollouts
+            finished and the rollouts in all, at most every 20 ms and once at the end
+            (:func:`tqdm_progress` adapts a tqdm bar). An exception it raises stops the run
+            and is re-raised.
+
+    The GIL is released while the query runs, on a worker thread; this thread checks for
+    signals every 20 ms, so Ctrl-C (``KeyboardInterrupt``) stops the run within one rollout
+    per worker (the Rust API's ``VerifyOptions::cancel`` is the same token).
+
+    Poses come back as ``[w, x, y, z]`` quaternions (``result.candidates.quaternions``),
+    ``[x, y, z, w]`` ones (``.quaternions_xyzw``, ROS's and scipy's order) and 4x4
+    matrices (``.matrices``).
 
     Raises:
         SceneError: bad input (the message and ``.field`` name the field).
@@ -116,19 +149,73 @@ def verify(
         "llm_timeout": llm_timeout,
         "llm_budget": llm_budget,
     }
+    if progress is not None and not callable(progress):
+        what = type(progress).__name__
+        raise TypeError(f"progress: expected a callable (done, total), got {what}")
+    kw["progress"] = progress
     if isinstance(scene, Scene):
-        return _spots.verify_json(scene._json_for_core(), base_dir=scene.resolved_base_dir(), **kw)
+        text = scene._json_for_core()
+        try:
+            return _spots.verify_json(text, base_dir=scene.resolved_base_dir(), **kw)
+        except SceneError as e:
+            raise scene.explain(e) from None
     if isinstance(scene, Mapping):
-        return _spots.verify_json(dumps_checked(dict(scene)), base_dir=Path.cwd(), **kw)
+        try:
+            return _spots.verify_json(dumps_checked(dict(scene)), base_dir=Path.cwd(), **kw)
+        except SceneError as e:
+            raise _from_dict(e) from None
     if isinstance(scene, str | os.PathLike):
         return _spots.verify_file(scene, **kw)
     raise TypeError(f"scene: expected a path, a dict or a spots.Scene, got {type(scene).__name__}")
 
 
+_ARGUMENTS = frozenset(
+    {
+        "backend",
+        "reasoner",
+        "seed",
+        "threads",
+        "samples",
+        "instruction",
+        "record",
+        "shard",
+        "llm_timeout",
+        "llm_budget",
+        "progress",
+        "partials",
+    }
+)
+
+
+def _from_dict(e: SceneError) -> SceneError:
+    """A scene field's error in a scene given as a dict names the ``scene`` argument."""
+    head = (e.field or "").split(".")[0].split("[")[0]
+    if e.argument or e.file or head in _ARGUMENTS:
+        return e
+    return e.with_argument("scene (the dict passed)")
+
+
+def tqdm_progress(bar: Any) -> ProgressCallback:
+    """A ``progress`` callback that drives a ``tqdm`` bar::
+
+    from tqdm import tqdm
+    with tqdm(unit="rollout") as bar:
+        result = spots.verify(scene, progress=spots.tqdm_progress(bar))
+    """
+
+    def update(done: int, total: int) -> None:
+        if bar.total != total:
+            bar.total = total
+            bar.refresh()
+        bar.update(done - bar.n)
+
+    return update
+
+
 def prepare(
     scene: SceneLike,
     *,
-    backend: str = "rapier",
+    backend: Backend = "rapier",
     seed: int | None = None,
     samples: int | None = None,
 ) -> Query:
@@ -156,9 +243,16 @@ def prepare(
         "samples": check_int("samples", samples, 1, 10_000),
     }
     if isinstance(scene, Scene):
-        return _spots.prepare_json(scene._json_for_core(), base_dir=scene.resolved_base_dir(), **kw)
+        text = scene._json_for_core()
+        try:
+            return _spots.prepare_json(text, base_dir=scene.resolved_base_dir(), **kw)
+        except SceneError as e:
+            raise scene.explain(e) from None
     if isinstance(scene, Mapping):
-        return _spots.prepare_json(dumps_checked(dict(scene)), base_dir=Path.cwd(), **kw)
+        try:
+            return _spots.prepare_json(dumps_checked(dict(scene)), base_dir=Path.cwd(), **kw)
+        except SceneError as e:
+            raise _from_dict(e) from None
     if isinstance(scene, str | os.PathLike):
         return _spots.prepare_file(scene, **kw)
     raise TypeError(f"scene: expected a path, a dict or a spots.Scene, got {type(scene).__name__}")
@@ -168,25 +262,27 @@ def verify_partial(
     scene: SceneLike,
     *,
     shard: tuple[int, int],
-    backend: str = "rapier",
+    backend: Backend = "rapier",
     seed: int | None = None,
     samples: int | None = None,
     threads: int | None = None,
+    progress: ProgressCallback | None = None,
 ) -> str:
     """Runs shard ``(k, n)`` of a query's rollouts (1-based) and returns the partial as
     JSON text, as ``spots-cli verify --shard K/N --partial FILE`` writes it; see
-    :func:`prepare` and :func:`combine`."""
+    :func:`prepare` and :func:`combine`. Ctrl-C and ``progress`` work as in :func:`verify`."""
     k, n = _shard(shard)
     threads = check_int("threads", threads, 1)
-    return prepare(scene, backend=backend, seed=seed, samples=samples).shard(k, n, threads=threads)
+    query = prepare(scene, backend=backend, seed=seed, samples=samples)
+    return query.shard(k, n, threads=threads, progress=progress)
 
 
 def combine(
     scene: SceneLike,
     partials: Sequence[str],
     *,
-    backend: str = "rapier",
-    reasoner: str | None = None,
+    backend: Backend = "rapier",
+    reasoner: Reasoner | None = None,
     seed: int | None = None,
     samples: int | None = None,
     threads: int | None = None,
@@ -227,10 +323,10 @@ def _shard(shard: object) -> tuple[int, int]:
 def reason(
     query: str | os.PathLike[str] | Mapping[str, Any] | Sequence[Mapping[str, Any]],
     *,
-    reasoner: str = "embedded",
+    reasoner: Reasoner = "embedded",
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
-) -> list[dict[str, Any]]:
+) -> list[Ranking]:
     """Ranks the receptacles of reasoning queries (docs/reasoning.md), without physics.
 
     Args:

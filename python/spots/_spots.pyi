@@ -6,6 +6,17 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
+from .types import (
+    Backend,
+    CandidateRecord,
+    ProgressCallback,
+    Ranking,
+    Reasoner,
+    Reasoning,
+    Stats,
+    TestedRecord,
+)
+
 __all__ = [
     "Candidates",
     "PoseFit",
@@ -30,8 +41,8 @@ __version__: str
 def verify_file(
     path: str | os.PathLike[str],
     *,
-    backend: str = "rapier",
-    reasoner: str | None = None,
+    backend: Backend = "rapier",
+    reasoner: Reasoner | None = None,
     seed: int | None = None,
     threads: int | None = None,
     samples: int | None = None,
@@ -39,13 +50,14 @@ def verify_file(
     record: str | os.PathLike[str] | None = None,
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
+    progress: ProgressCallback | None = None,
 ) -> VerifyResult: ...
 def verify_json(
     text: str,
     *,
     base_dir: str | os.PathLike[str],
-    backend: str = "rapier",
-    reasoner: str | None = None,
+    backend: Backend = "rapier",
+    reasoner: Reasoner | None = None,
     seed: int | None = None,
     threads: int | None = None,
     samples: int | None = None,
@@ -53,6 +65,7 @@ def verify_json(
     record: str | os.PathLike[str] | None = None,
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
+    progress: ProgressCallback | None = None,
 ) -> VerifyResult: ...
 def validate_json(text: str, *, base_dir: str | os.PathLike[str]) -> None: ...
 def scene_schema() -> str: ...
@@ -61,10 +74,10 @@ def reason_json(
     text: str,
     *,
     origin: str | os.PathLike[str],
-    reasoner: str = "embedded",
+    reasoner: Reasoner = "embedded",
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
-) -> list[dict[str, Any]]: ...
+) -> list[Ranking]: ...
 def reasoner_names() -> list[str]: ...
 def fit_upright(
     geometry: str,
@@ -81,14 +94,14 @@ def prepare_json(
     text: str,
     *,
     base_dir: str | os.PathLike[str],
-    backend: str = "rapier",
+    backend: Backend = "rapier",
     seed: int | None = None,
     samples: int | None = None,
 ) -> Query: ...
 def prepare_file(
     path: str | os.PathLike[str],
     *,
-    backend: str = "rapier",
+    backend: Backend = "rapier",
     seed: int | None = None,
     samples: int | None = None,
 ) -> Query: ...
@@ -99,13 +112,26 @@ class Query:
     def candidates(self) -> int: ...
     @property
     def fingerprint(self) -> str: ...
-    def shard(self, k: int, n: int, *, threads: int | None = None) -> str: ...
-    def partial(self, indices: list[int], *, threads: int | None = None) -> str: ...
+    def shard(
+        self,
+        k: int,
+        n: int,
+        *,
+        threads: int | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> str: ...
+    def partial(
+        self,
+        indices: list[int],
+        *,
+        threads: int | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> str: ...
     def combine(
         self,
         partials: list[str],
         *,
-        reasoner: str | None = None,
+        reasoner: Reasoner | None = None,
         instruction: str | None = None,
         threads: int | None = None,
         llm_timeout: float | None = None,
@@ -121,11 +147,11 @@ class VerifyResult:
     @property
     def tested(self) -> Tested: ...
     @property
-    def best(self) -> dict[str, Any] | None: ...
+    def best(self) -> CandidateRecord | None: ...
     @property
-    def stats(self) -> dict[str, Any]: ...
+    def stats(self) -> Stats: ...
     @property
-    def reasoning(self) -> dict[str, Any] | None: ...
+    def reasoning(self) -> Reasoning | None: ...
     @property
     def params(self) -> dict[str, Any]: ...
     @property
@@ -139,6 +165,10 @@ class Candidates:
     @property
     def quaternions(self) -> npt.NDArray[np.float64]: ...
     @property
+    def quaternions_xyzw(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def matrices(self) -> npt.NDArray[np.float64]: ...
+    @property
     def stability(self) -> npt.NDArray[np.float64]: ...
     @property
     def reasonableness(self) -> npt.NDArray[np.float64]: ...
@@ -149,9 +179,9 @@ class Candidates:
     @property
     def index(self) -> npt.NDArray[np.int64]: ...
     @property
-    def records(self) -> list[dict[str, Any]]: ...
+    def records(self) -> list[CandidateRecord]: ...
     def __len__(self) -> int: ...
-    def __getitem__(self, i: int, /) -> dict[str, Any]: ...
+    def __getitem__(self, i: int, /) -> CandidateRecord: ...
 
 @final
 class Tested:
@@ -162,6 +192,10 @@ class Tested:
     @property
     def quaternions(self) -> npt.NDArray[np.float64]: ...
     @property
+    def quaternions_xyzw(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def matrices(self) -> npt.NDArray[np.float64]: ...
+    @property
     def stable(self) -> npt.NDArray[np.bool_]: ...
     @property
     def stability(self) -> npt.NDArray[np.float64]: ...
@@ -170,9 +204,9 @@ class Tested:
     @property
     def density(self) -> npt.NDArray[np.float64]: ...
     @property
-    def records(self) -> list[dict[str, Any]]: ...
+    def records(self) -> list[TestedRecord]: ...
     def __len__(self) -> int: ...
-    def __getitem__(self, i: int, /) -> dict[str, Any]: ...
+    def __getitem__(self, i: int, /) -> TestedRecord: ...
 
 @final
 class PoseFit:

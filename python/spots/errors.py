@@ -17,31 +17,50 @@ class SceneError(SpotsError, ValueError):
     """Bad input: a scene, a query or an argument that cannot be used.
 
     ``field`` names the offending field (``objects[2].geometry.size``) or argument
-    (``threads``); ``file`` the scene file, when the scene came from one.
+    (``threads``); ``file`` the scene file, when the scene came from one; ``argument`` the
+    Python call and argument the field came from, when the scene was built in Python
+    (``Scene.add_object('table', geometry=...)``).
     """
 
     message: str
     field: str | None
     file: str | None
+    argument: str | None
 
-    def __init__(self, message: str, *, field: str | None = None, file: str | None = None):
+    def __init__(
+        self,
+        message: str,
+        *,
+        field: str | None = None,
+        file: str | None = None,
+        argument: str | None = None,
+    ):
         self.message = message
         self.field = field
         self.file = file
+        self.argument = argument
         where = ""
         if file:
             where += f"{file}: "
+        if argument:
+            where += f"{argument}: "
         if field:
             where += f"{field}: "
         super().__init__(where + message)
 
+    def with_argument(self, argument: str) -> SceneError:
+        """The same error, saying which Python call and argument it came from."""
+        return SceneError(self.message, field=self.field, file=self.file, argument=argument)
+
     def __reduce__(self) -> tuple[object, ...]:
         # Keyword-only fields: pickle (multiprocessing) needs to be told how to rebuild.
-        return (_rebuild_scene_error, (self.message, self.field, self.file))
+        return (_rebuild_scene_error, (self.message, self.field, self.file, self.argument))
 
 
-def _rebuild_scene_error(message: str, field: str | None, file: str | None) -> SceneError:
-    return SceneError(message, field=field, file=file)
+def _rebuild_scene_error(
+    message: str, field: str | None, file: str | None, argument: str | None = None
+) -> SceneError:
+    return SceneError(message, field=field, file=file, argument=argument)
 
 
 class BackendError(SpotsError, RuntimeError):

@@ -36,7 +36,8 @@ import numpy.typing as npt
 from . import _spots
 from ._spots import PoseFit
 from .errors import SceneError, check_int
-from .scene import Scene, pose_dict
+from .poses import pose_dict
+from .scene import Scene
 
 __all__ = [
     "Asset",

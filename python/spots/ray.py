@@ -26,13 +26,14 @@ import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import ray
 
 from . import _spots
 from .errors import BackendError, ReasonerError, SceneError, SpotsError, check_int
 from .scene import Scene, dumps_checked
+from .types import Backend, Reasoner
 
 __all__ = ["BatchReport", "verify", "verify_many"]
 
@@ -108,7 +109,7 @@ def _named(spec: _Spec, e: SceneError) -> SceneError:
     return e
 
 
-def _prepare(spec: _Spec, backend: str, seed: int | None, samples: int | None) -> _spots.Query:
+def _prepare(spec: _Spec, backend: Backend, seed: int | None, samples: int | None) -> _spots.Query:
     try:
         return _spots.prepare_json(
             spec[0], base_dir=spec[1], backend=backend, seed=seed, samples=samples
@@ -118,7 +119,7 @@ def _prepare(spec: _Spec, backend: str, seed: int | None, samples: int | None) -
 
 
 def _run_shard(
-    spec: _Spec, k: int, n: int, backend: str, seed: int | None, samples: int | None
+    spec: _Spec, k: int, n: int, backend: Backend, seed: int | None, samples: int | None
 ) -> str:
     key = (hashlib.sha256(spec[0].encode()).hexdigest(), spec[1], backend, seed, samples)
     q = _PREPARED.get(key)
@@ -138,8 +139,8 @@ def verify(
     *,
     shards: int | None = None,
     address: str | None = None,
-    backend: Literal["rapier", "mujoco"] | str = "rapier",
-    reasoner: str | None = None,
+    backend: Backend = "rapier",
+    reasoner: Reasoner | None = None,
     seed: int | None = None,
     samples: int | None = None,
     instruction: str | None = None,
@@ -281,7 +282,7 @@ class _Progress:
             self.callback = progress
         elif progress:
             try:
-                from tqdm.auto import tqdm  # type: ignore[import-untyped]
+                from tqdm.auto import tqdm  # type: ignore[import-untyped,unused-ignore]
 
                 self.bar = tqdm(total=total, unit="scene")
             except ImportError:
@@ -311,8 +312,8 @@ def verify_many(
     out_dir: str | os.PathLike[str],
     *,
     address: str | None = None,
-    backend: Literal["rapier", "mujoco"] | str = "rapier",
-    reasoner: str | None = None,
+    backend: Backend = "rapier",
+    reasoner: Reasoner | None = None,
     seed: int | None = None,
     samples: int | None = None,
     instruction: str | None = None,

@@ -20,32 +20,33 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _spots
-from .transforms import pose_from_matrix
+from .errors import SceneError
+from .poses import Pose, RotationLike, orientation_dict, pose_dict
 
 __all__ = ["Pose", "Scene"]
-
-#: A pose: a dict ``{"position": [...], "quaternion": [w, x, y, z]}`` (or ``"rpy_deg"``),
-#: a 4x4 homogeneous matrix, or a ``(position, quaternion)`` pair.
-Pose = Mapping[str, Any] | npt.NDArray[np.float64] | tuple[Sequence[float], Sequence[float]]
 
 _PHYSICAL = ("mass", "density", "friction", "restitution")
 
 
-def pose_dict(pose: Pose | None) -> dict[str, Any]:
-    """A pose in the scene format's form, from any of the forms :data:`Pose` allows."""
-    if pose is None:
-        return {"position": [0.0, 0.0, 0.0]}
-    if isinstance(pose, Mapping):
-        return {k: _plain(v) for k, v in pose.items()}
-    if isinstance(pose, tuple) and len(pose) == 2:
-        pos, quat = pose
-        return {
-            "position": _floats(pos, 3, "pose.position"),
-            "quaternion": _floats(quat, 4, "pose.quaternion"),
-        }
-    m = np.asarray(pose, dtype=np.float64)
-    pos_a, quat_a = pose_from_matrix(m)
-    return {"position": [float(x) for x in pos_a], "quaternion": [float(x) for x in quat_a]}
+def _orientations(orientations: Any) -> Any:
+    """The target's allowed orientations in the scene format's form (each a dict with an
+    optional ``name`` and a rotation in any form :mod:`spots.poses` reads, or a bare
+    rotation)."""
+    arg = "Scene.set_target(orientations=...)"
+    if isinstance(orientations, str):
+        return orientations
+    if isinstance(orientations, Mapping) or not isinstance(orientations, Sequence | np.ndarray):
+        raise SceneError(
+            f"expected a list of orientations, got {type(orientations).__name__}",
+            field="target.orientations",
+            argument=arg,
+        )
+    try:
+        return [
+            orientation_dict(o, f"target.orientations[{i}]") for i, o in enumerate(orientations)
+        ]
+    except SceneError as e:
+        raise e.with_argument(arg) from None
 
 
 def _floats(v: Sequence[float] | npt.ArrayLike, n: int, field: str) -> list[float]:
@@ -152,11 +153,15 @@ class Scene:
         ``receptacle=True`` lets the reasoner choose it; ``regions`` are named boxes of it
         that are receptacles of their own (a shelf's tiers).
         """
+        try:
+            pose_d = pose_dict(pose, f"objects[{len(self.objects)}].pose")
+        except SceneError as e:
+            raise e.with_argument(f"Scene.add_object({name!r}, pose=...)") from None
         obj: dict[str, Any] = {
             "name": name,
             "label": label,
             "attributes": dict(attributes or {}),
-            "pose": pose_dict(pose),
+            "pose": pose_d,
             "fixed": fixed,
             "geometry": _plain(geometry),
         }
@@ -174,7 +179,7 @@ class Scene:
         self,
         geometry: Mapping[str, Any],
         *,
-        orientations: Sequence[Mapping[str, Any]],
+        orientations: Sequence[Mapping[str, Any] | RotationLike],
         name: str = "target",
         label: str = "",
         attributes: Mapping[str, str] | None = None,
@@ -184,13 +189,16 @@ class Scene:
         restitution: float | None = None,
     ) -> Scene:
         """Sets the object to place, with its allowed orientations (at least one), each
-        ``{"name": ..., "quaternion": [w, x, y, z]}`` or ``{"name": ..., "rpy_deg": [...]}``."""
+        ``{"name": ..., "quaternion": [w, x, y, z]}``, ``{"name": ..., "rpy_deg": [...]}``,
+        ``{"name": ..., "xyzw": [x, y, z, w]}``, ``{"name": ..., "rotation": R}`` or a bare
+        rotation (a scipy ``Rotation``, a 3x3 matrix, ``{"wxyz": ...}``; see
+        :mod:`spots.poses`)."""
         tgt: dict[str, Any] = {
             "name": name,
             "label": label,
             "attributes": dict(attributes or {}),
             "geometry": _plain(geometry),
-            "orientations": [_plain(o) for o in orientations],
+            "orientations": _orientations(orientations),
         }
         for key, val in zip(_PHYSICAL, (mass, density, friction, restitution), strict=True):
             if val is not None:
@@ -352,8 +360,38 @@ class Scene:
 
     def validate(self) -> None:
         """Checks the scene as the core does before a run; raises :class:`spots.SceneError`
-        naming the field (``target``, ``objects[1].geometry.size``, ...)."""
-        _spots.validate_json(self._json_for_core(), base_dir=self.resolved_base_dir())
+        naming the field (``target``, ``objects[1].geometry.size``, ...) and the builder call
+        it came from (``Scene.add_object('table', geometry=...)``)."""
+        try:
+            _spots.validate_json(self._json_for_core(), base_dir=self.resolved_base_dir())
+        except SceneError as e:
+            raise self.explain(e) from None
+
+    def explain(self, e: SceneError) -> SceneError:
+        """``e`` with the builder call and argument its scene field came from, when the
+        field is one this builder wrote (``objects[2].geometry.size`` is
+        ``Scene.add_object('rack', geometry=...)``); otherwise ``e`` itself."""
+        field = e.field or ""
+        if e.argument or e.file:
+            return e
+        head, _, rest = field.partition(".")
+        key = rest.split(".")[0].split("[")[0]
+        if head.startswith("objects[") and head.endswith("]"):
+            try:
+                name = self.objects[int(head[8:-1])].get("name", "?")
+            except (ValueError, IndexError):
+                return e
+            kw = f", {key}=..." if key else ""
+            return e.with_argument(f"Scene.add_object({name!r}{kw})")
+        if head == "target":
+            return e.with_argument(f"Scene.set_target({key}=...)" if key else "Scene.set_target")
+        if head == "candidates":
+            return e.with_argument("Scene.candidates_on / candidates_points / candidates_grid")
+        if head == "params":
+            return e.with_argument("Scene(params=...)")
+        if head == "instruction":
+            return e.with_argument("Scene(instruction=...)")
+        return e
 
     def __repr__(self) -> str:
         names = ", ".join(o.get("name", "?") for o in self.objects)

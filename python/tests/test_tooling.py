@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 from conftest import REPO
+
+ROOT = Path(REPO)
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -29,3 +32,53 @@ def test_ruff_is_clean() -> None:
     assert r.returncode == 0, r.stdout + r.stderr
     r = run("ruff", "format", "--check", "python")
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+# Names the documented fragments take from the reader's own code (a camera driver, a
+# detector), declared with their types so that mypy checks the calls to `spots`.
+_PRELUDE = """\
+from __future__ import annotations
+import numpy as np
+import numpy.typing as npt
+import spots
+from spots import perception as P
+depth: npt.NDArray[np.float64] = np.zeros((4, 4))
+K: npt.NDArray[np.float64] = np.eye(3)
+T_world_cam: npt.NDArray[np.float64] = np.eye(4)
+T_rack_tag: npt.NDArray[np.float64] = np.eye(4)
+table_mask: npt.NDArray[np.bool_] = np.zeros((4, 4), dtype=bool)
+rack_mask: npt.NDArray[np.bool_] = np.zeros((4, 4), dtype=bool)
+gray: npt.NDArray[np.uint8] = np.zeros((4, 4), dtype=np.uint8)
+path = "assets/scenes/dish_rack_medium.json"
+scene = spots.Scene()
+"""
+
+
+def _python_blocks(doc: Path) -> list[tuple[int, str]]:
+    blocks, lines, start = [], [], None
+    for i, line in enumerate(doc.read_text(encoding="utf-8").splitlines(), 1):
+        if start is None and line.strip() == "```python":
+            start, lines = i, []
+        elif start is not None and line.strip() == "```":
+            blocks.append((start, "\n".join(lines) + "\n"))
+            start = None
+        elif start is not None:
+            lines.append(line)
+    return blocks
+
+
+def test_documented_examples_type_check_strictly(tmp_path: Path) -> None:
+    files = []
+    for doc in [ROOT / "README.md", ROOT / "docs/python.md", ROOT / "docs/ray.md"]:
+        for line, code in _python_blocks(doc):
+            f = tmp_path / f"{doc.stem.replace('-', '_')}_line{line}.py"
+            f.write_text(_PRELUDE + code, encoding="utf-8")
+            files.append(f)
+    assert len(files) >= 8, files
+    r = run("mypy", "--strict", "--no-incremental", "--allow-redefinition", *map(str, files))
+    assert r.returncode == 0, r.stdout + r.stderr
+    # And the Literal types do catch a misspelt backend.
+    bad = tmp_path / "bad.py"
+    bad.write_text('import spots\nspots.verify("s.json", backend="bulet")\n', encoding="utf-8")
+    r = run("mypy", "--strict", "--no-incremental", str(bad))
+    assert r.returncode != 0 and "bulet" in r.stdout, r.stdout

@@ -56,7 +56,7 @@ pub trait PhysicsBackend: Send + Sync {
             "mjcf",
             format!(
                 "the environment is an MJCF file ({}), which the {} backend cannot read: \
-                 run with --backend mujoco",
+                 use the mujoco backend",
                 file.display(),
                 self.name()
             ),

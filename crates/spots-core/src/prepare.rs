@@ -133,7 +133,7 @@ impl PreparedScene {
             let Some(backend) = backend else {
                 return Err(SceneError::new(
                     "mjcf",
-                    "an MJCF environment needs a backend that reads MJCF (--backend mujoco)",
+                    "an MJCF environment needs a backend that reads MJCF: use the mujoco backend",
                 ));
             };
             let in_scene = |e: SceneError| match &src.file {

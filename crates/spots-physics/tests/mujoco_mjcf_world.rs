@@ -115,7 +115,7 @@ fn rapier_refuses_an_mjcf_world_as_bad_input() {
     .expect_err("rapier cannot read MJCF");
     assert!(matches!(e, SpotsError::Scene(_)), "{e}");
     assert!(e.is_bad_input());
-    assert!(e.to_string().contains("--backend mujoco"), "{e}");
+    assert!(e.to_string().contains("use the mujoco backend"), "{e}");
 }
 
 #[test]

@@ -161,3 +161,97 @@ pub fn detached<T: Send>(
 ) -> PyResult<T> {
     py.detach(|| guard(f)).map_err(|e| e.into_pyerr(py))
 }
+
+/// Progress of a running call: the pipeline's events counted by the workers, read by the
+/// waiting Python thread.
+#[derive(Debug, Default)]
+pub struct Progress {
+    done: std::sync::atomic::AtomicUsize,
+    total: std::sync::atomic::AtomicUsize,
+}
+
+impl Progress {
+    /// Counts one pipeline event.
+    pub fn event(&self, ev: spots_core::pipeline::ProgressEvent) {
+        use spots_core::pipeline::ProgressEvent as E;
+        use std::sync::atomic::Ordering::Relaxed;
+        match ev {
+            E::Candidates(n) => self.total.store(n, Relaxed),
+            E::RolloutDone => {
+                self.done.fetch_add(1, Relaxed);
+            }
+        }
+    }
+
+    fn read(&self) -> (usize, usize) {
+        use std::sync::atomic::Ordering::Relaxed;
+        (self.done.load(Relaxed), self.total.load(Relaxed))
+    }
+}
+
+/// How often the waiting thread checks for Ctrl-C and reports progress.
+const POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// Runs `f` on a worker thread without the GIL while the calling thread, every 20 ms, checks
+/// for signals (`KeyboardInterrupt`) and calls `progress(done, total)` when the rollout
+/// count changed (and once more at the end). A signal's exception, or one raised by
+/// `progress`, sets the cancel flag `f` was given (`VerifyOptions::cancel`, the same token
+/// Rust callers use), waits for `f` to stop (within one rollout per worker) and is raised.
+///
+/// # Errors
+/// The failure of `f`, or the exception of a signal or of `progress`.
+pub fn interruptible<T: Send>(
+    py: Python<'_>,
+    progress: Option<Py<PyAny>>,
+    f: impl FnOnce(&Progress, std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result<T, Failure>
+    + Send,
+) -> PyResult<T> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let cancel = std::sync::Arc::new(AtomicBool::new(false));
+    let counts = Progress::default();
+    let mut reported = (usize::MAX, usize::MAX);
+    let mut report = |py: Python<'_>, now: (usize, usize)| -> PyResult<()> {
+        match &progress {
+            Some(cb) if now != reported && now.1 > 0 => {
+                reported = now;
+                cb.call1(py, now).map(drop)
+            }
+            _ => Ok(()),
+        }
+    };
+    let (result, raised) = py.detach(|| {
+        std::thread::scope(|s| {
+            let worker = {
+                let cancel = cancel.clone();
+                let counts = &counts;
+                s.spawn(move || guard(|| f(counts, cancel)))
+            };
+            let mut raised: Option<PyErr> = None;
+            while !worker.is_finished() {
+                std::thread::park_timeout(POLL);
+                if raised.is_some() {
+                    continue;
+                }
+                let now = counts.read();
+                let r = Python::attach(|py| py.check_signals().and_then(|()| report(py, now)));
+                if let Err(e) = r {
+                    cancel.store(true, Ordering::SeqCst);
+                    raised = Some(e);
+                }
+            }
+            let result = worker.join().unwrap_or_else(|_| {
+                Err(Failure::Runtime(
+                    "internal error in spots (a bug, please report it): worker thread panicked"
+                        .to_owned(),
+                ))
+            });
+            (result, raised)
+        })
+    });
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    let value = result.map_err(|e| e.into_pyerr(py))?;
+    report(py, counts.read())?;
+    Ok(value)
+}

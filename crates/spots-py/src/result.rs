@@ -2,8 +2,8 @@
 
 use std::sync::Arc;
 
-use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::exceptions::{PyIndexError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -23,6 +23,44 @@ fn rows<'py, const K: usize>(
     // The shape matches the data by construction.
     Array2::from_shape_vec((n, K), flat)
         .unwrap_or_else(|_| Array2::zeros((0, K)))
+        .into_pyarray(py)
+}
+
+/// `[w, x, y, z]` as ROS's and scipy's `[x, y, z, w]`.
+fn xyzw(q: [f64; 4]) -> [f64; 4] {
+    [q[1], q[2], q[3], q[0]]
+}
+
+/// The 4x4 homogeneous matrix of a position and a unit quaternion `[w, x, y, z]`, row-major.
+fn matrix(p: [f64; 3], q: [f64; 4]) -> [f64; 16] {
+    let r = spots_core::math::DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize();
+    // The images of the unit axes are the matrix's columns.
+    let [c0, c1, c2] = [
+        spots_core::math::DVec3::X,
+        spots_core::math::DVec3::Y,
+        spots_core::math::DVec3::Z,
+    ]
+    .map(|a| r * a);
+    [
+        c0.x, c1.x, c2.x, p[0], //
+        c0.y, c1.y, c2.y, p[1], //
+        c0.z, c1.z, c2.z, p[2], //
+        0.0, 0.0, 0.0, 1.0,
+    ]
+}
+
+/// (N, 4, 4) homogeneous matrices, NaN where a pose is missing.
+fn matrices<'py>(
+    py: Python<'py>,
+    poses: impl ExactSizeIterator<Item = Option<([f64; 3], [f64; 4])>>,
+) -> Bound<'py, PyArray3<f64>> {
+    let n = poses.len();
+    let flat: Vec<f64> = poses
+        .flat_map(|p| p.map_or([f64::NAN; 16], |(p, q)| matrix(p, q)))
+        .collect();
+    // The shape matches the data by construction.
+    Array3::from_shape_vec((n, 4, 4), flat)
+        .unwrap_or_else(|_| Array3::zeros((0, 4, 4)))
         .into_pyarray(py)
 }
 
@@ -183,10 +221,25 @@ impl Candidates {
         rows(py, self.list().iter().map(|c| c.position))
     }
 
-    /// Start orientations, (N, 4), `[w, x, y, z]`.
+    /// Start orientations, (N, 4), `[w, x, y, z]` (scalar first).
     #[getter]
     fn quaternions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         rows(py, self.list().iter().map(|c| c.quaternion))
+    }
+
+    /// Start orientations, (N, 4), `[x, y, z, w]` (scalar last: ROS's and scipy's order).
+    #[getter]
+    fn quaternions_xyzw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows(py, self.list().iter().map(|c| xyzw(c.quaternion)))
+    }
+
+    /// Start poses as 4x4 homogeneous matrices (world from target), (N, 4, 4).
+    #[getter]
+    fn matrices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        matrices(
+            py,
+            self.list().iter().map(|c| Some((c.position, c.quaternion))),
+        )
     }
 
     /// Stability rewards `r_s`, (N,).
@@ -278,6 +331,30 @@ impl Tested {
             self.list()
                 .iter()
                 .map(|c| c.start.map_or([f64::NAN; 4], |s| s.quaternion)),
+        )
+    }
+
+    /// Start orientations `[x, y, z, w]` (ROS's and scipy's order), (N, 4); NaN where the
+    /// candidate could not be placed.
+    #[getter]
+    fn quaternions_xyzw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows(
+            py,
+            self.list()
+                .iter()
+                .map(|c| c.start.map_or([f64::NAN; 4], |s| xyzw(s.quaternion))),
+        )
+    }
+
+    /// Start poses as 4x4 homogeneous matrices, (N, 4, 4); NaN where the candidate could
+    /// not be placed.
+    #[getter]
+    fn matrices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        matrices(
+            py,
+            self.list()
+                .iter()
+                .map(|c| c.start.map(|s| (s.position, s.quaternion))),
         )
     }
 

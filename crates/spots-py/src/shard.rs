@@ -9,7 +9,7 @@ use spots_core::load::{from_scene, parse_scene};
 use spots_core::pipeline::VerifyOptions;
 use spots_core::shard::{Partial, Shard};
 
-use crate::errors::{Failure, detached};
+use crate::errors::{Failure, detached, interruptible};
 use crate::result::VerifyResult;
 use crate::verify::{backend_named, pool, warn_if_capped};
 
@@ -32,7 +32,8 @@ pub fn prepare_json(
     samples: Option<usize>,
 ) -> PyResult<Query> {
     prepare(py, backend, seed, samples, move || {
-        Ok(from_scene(parse_scene(&text)?, base_dir)?)
+        let scene = parse_scene(&text).map_err(crate::verify::built_text)?;
+        Ok(from_scene(scene, base_dir).map_err(crate::verify::built_text)?)
     })
 }
 
@@ -88,37 +89,43 @@ impl Query {
         self.inner.fingerprint().to_owned()
     }
 
-    /// Runs shard `k` of `n` (1-based) and returns its partial as JSON text.
-    #[pyo3(signature = (k, n, *, threads=None))]
+    /// Runs shard `k` of `n` (1-based) and returns its partial as JSON text. Ctrl-C stops
+    /// it; `progress(done, total)` is called as rollouts finish.
+    #[pyo3(signature = (k, n, *, threads=None, progress=None))]
     fn shard(
         &self,
         py: Python<'_>,
         k: usize,
         n: usize,
         threads: Option<usize>,
+        progress: Option<Py<PyAny>>,
     ) -> PyResult<String> {
         let shard = Shard::new(k, n).map_err(|e| Failure::from(e).into_pyerr(py))?;
         warn_if_capped(py, threads)?;
         let q = self.inner.clone();
-        detached(py, move || {
-            let p = pool(threads)?.install(|| q.shard(shard, &|_| {}, None))?;
+        interruptible(py, progress, move |counts, cancel| {
+            let count = |ev| counts.event(ev);
+            let p = pool(threads)?.install(|| q.shard(shard, &count, Some(&cancel)))?;
             p.to_json()
                 .map_err(|e| Failure::Runtime(format!("serialising the partial: {e}")))
         })
     }
 
     /// Runs the rollouts of the candidates `indices` and returns their partial as JSON.
-    #[pyo3(signature = (indices, *, threads=None))]
+    /// Ctrl-C stops it; `progress(done, total)` is called as rollouts finish.
+    #[pyo3(signature = (indices, *, threads=None, progress=None))]
     fn partial(
         &self,
         py: Python<'_>,
         indices: Vec<usize>,
         threads: Option<usize>,
+        progress: Option<Py<PyAny>>,
     ) -> PyResult<String> {
         warn_if_capped(py, threads)?;
         let q = self.inner.clone();
-        detached(py, move || {
-            let p = pool(threads)?.install(|| q.partial(&indices, &|_| {}, None))?;
+        interruptible(py, progress, move |counts, cancel| {
+            let count = |ev| counts.event(ev);
+            let p = pool(threads)?.install(|| q.partial(&indices, &count, Some(&cancel)))?;
             p.to_json()
                 .map_err(|e| Failure::Runtime(format!("serialising the partial: {e}")))
         })

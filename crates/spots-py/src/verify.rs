@@ -8,7 +8,7 @@ use spots_core::pipeline::{ProgressEvent, VerifyOptions};
 use spots_reason::LlmOptions;
 use spots_reason::scene::{ReasonerKind, chooser_with};
 
-use crate::errors::{Failure, detached};
+use crate::errors::{Failure, Progress, detached, interruptible};
 use crate::result::VerifyResult;
 
 /// Options shared by both entry points, checked before any work starts.
@@ -57,21 +57,24 @@ impl Call {
         })
     }
 
-    /// Loads the scene, builds the reasoner and a dedicated pool, and runs the query.
+    /// Loads the scene, builds the reasoner and a dedicated pool, and runs the query,
+    /// counting rollouts into `progress` and stopping when `cancel` is set.
     fn run(
         mut self,
         load: impl FnOnce() -> Result<SceneSource, Failure>,
+        progress: &Progress,
+        cancel: std::sync::Arc<std::sync::atomic::AtomicBool>,
     ) -> Result<spots_core::VerifyResult, Failure> {
         let src = load()?;
         let kind = self
             .reasoner
             .unwrap_or_else(|| spots_reason::scene::default_kind(&src.scene));
         self.opts.chooser = chooser_with(kind, &self.llm)?;
+        self.opts.cancel = Some(cancel);
         let pool = pool(self.threads)?;
-        let no_progress = |_: ProgressEvent| {};
-        let run = pool.install(|| {
-            spots_core::verify(&src, self.backend.as_ref(), &self.opts, &no_progress)
-        })?;
+        let count = |ev: ProgressEvent| progress.event(ev);
+        let run =
+            pool.install(|| spots_core::verify(&src, self.backend.as_ref(), &self.opts, &count))?;
         if let Some(out) = &self.record {
             let opts = spots_record::RecordOptions {
                 scene_file: src.file.clone(),
@@ -137,7 +140,7 @@ pub(crate) fn warn_if_capped(py: Python<'_>, threads: Option<usize>) -> PyResult
 
 /// Runs a query on a scene file (format v1). Errors name the file and the field.
 #[pyfunction]
-#[pyo3(signature = (path, *, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None))]
+#[pyo3(signature = (path, *, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_file(
     py: Python<'_>,
@@ -151,6 +154,7 @@ pub fn verify_file(
     record: Option<PathBuf>,
     llm_timeout: Option<f64>,
     llm_budget: Option<f64>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<VerifyResult> {
     warn_if_capped(py, threads)?;
     let call = Call::new(
@@ -164,8 +168,8 @@ pub fn verify_file(
         (llm_timeout, llm_budget),
     )
     .map_err(|e| e.into_pyerr(py))?;
-    let result = detached(py, move || {
-        call.run(|| load_scene(&path).map_err(Failure::from))
+    let result = interruptible(py, progress, move |counts, cancel| {
+        call.run(|| load_scene(&path).map_err(Failure::from), counts, cancel)
     })?;
     Ok(VerifyResult::new(result))
 }
@@ -173,7 +177,7 @@ pub fn verify_file(
 /// Runs a query on a scene given as JSON text; relative mesh and URDF paths resolve
 /// against `base_dir`.
 #[pyfunction]
-#[pyo3(signature = (text, *, base_dir, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None))]
+#[pyo3(signature = (text, *, base_dir, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_json(
     py: Python<'_>,
@@ -188,6 +192,7 @@ pub fn verify_json(
     record: Option<PathBuf>,
     llm_timeout: Option<f64>,
     llm_budget: Option<f64>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<VerifyResult> {
     warn_if_capped(py, threads)?;
     let call = Call::new(
@@ -201,13 +206,39 @@ pub fn verify_json(
         (llm_timeout, llm_budget),
     )
     .map_err(|e| e.into_pyerr(py))?;
-    let result = detached(py, move || {
-        call.run(|| {
-            let scene = parse_scene(&text)?;
-            Ok(from_scene(scene, base_dir)?)
-        })
+    let result = interruptible(py, progress, move |counts, cancel| {
+        call.run(
+            || {
+                let scene = parse_scene(&text).map_err(built_text)?;
+                from_scene(scene, base_dir).map_err(|e| built_text(e).into())
+            },
+            counts,
+            cancel,
+        )
     })?;
     Ok(VerifyResult::new(result))
+}
+
+/// An error in JSON text that `spots` wrote from the caller's dict or `Scene`: its line and
+/// column point into text the caller never saw, so they are dropped (the field stays).
+pub(crate) fn built_text(mut e: spots_core::SceneError) -> spots_core::SceneError {
+    e.message = strip_position(&e.message);
+    e
+}
+
+/// `message` without a trailing ` at line L column C`.
+fn strip_position(message: &str) -> String {
+    if let Some(i) = message.rfind(" at line ") {
+        let tail = &message[i + " at line ".len()..];
+        let mut parts = tail.split(" column ");
+        if let (Some(l), Some(c), None) = (parts.next(), parts.next(), parts.next())
+            && l.parse::<usize>().is_ok()
+            && c.parse::<usize>().is_ok()
+        {
+            return message[..i].to_owned();
+        }
+    }
+    message.to_owned()
 }
 
 /// Parses and validates a scene given as JSON text; raises `SceneError` naming the field.
@@ -215,8 +246,8 @@ pub fn verify_json(
 #[pyo3(signature = (text, *, base_dir))]
 pub fn validate_json(py: Python<'_>, text: String, base_dir: PathBuf) -> PyResult<()> {
     detached(py, move || {
-        let scene = parse_scene(&text)?;
-        from_scene(scene, base_dir)?;
+        let scene = parse_scene(&text).map_err(built_text)?;
+        from_scene(scene, base_dir).map_err(built_text)?;
         Ok(())
     })
 }
