@@ -68,6 +68,12 @@ pub const MAX_JOINT_POSITIONS: usize = 1_024;
 pub const MAX_JOINT_VALUE: f64 = 1.0e3;
 /// Largest KDE bandwidth and receptacle radius, in metres.
 pub const MAX_RADIUS: f64 = 10.0;
+/// Most points one call of the unknown-obstacle builder takes (`spots_perception`).
+pub const MAX_OBSTACLE_POINTS: usize = 1_000_000;
+/// Most unknown obstacles (point clusters) one call of the obstacle builder makes.
+pub const MAX_OBSTACLES: usize = 1_000;
+/// Smallest and largest obstacle voxel size and clustering distance, in metres.
+pub const OBSTACLE_VOXEL_RANGE: (f64, f64) = (1.0e-3, 1.0);
 /// Most worker threads; more are capped to this, with a warning.
 pub const MAX_THREADS: usize = 256;
 

@@ -14,6 +14,7 @@ use pyo3::prelude::*;
 
 mod errors;
 mod fit;
+mod perception;
 mod reason;
 mod result;
 mod shard;
@@ -33,6 +34,10 @@ fn _spots(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reason::reason_json, m)?)?;
     m.add_function(wrap_pyfunction!(reason::reasoner_names, m)?)?;
     m.add_function(wrap_pyfunction!(fit::fit_upright, m)?)?;
+    m.add_function(wrap_pyfunction!(perception::depth_points, m)?)?;
+    m.add_function(wrap_pyfunction!(perception::support_points, m)?)?;
+    m.add_function(wrap_pyfunction!(perception::obstacles_from_points, m)?)?;
+    m.add_function(wrap_pyfunction!(perception::unexplained_points, m)?)?;
     m.add_function(wrap_pyfunction!(shard::prepare_json, m)?)?;
     m.add_function(wrap_pyfunction!(shard::prepare_file, m)?)?;
     m.add_class::<shard::Query>()?;
