@@ -14,12 +14,16 @@ __all__ = [
     "VerifyResult",
     "__version__",
     "backend_names",
+    "depth_points",
     "fit_upright",
+    "obstacles_from_points",
     "prepare_file",
     "prepare_json",
     "reason_json",
     "reasoner_names",
     "scene_schema",
+    "support_points",
+    "unexplained_points",
     "validate_json",
     "verify_file",
     "verify_json",
@@ -77,6 +81,36 @@ def fit_upright(
     iterations: int = 300,
     inlier_floor: float = 0.002,
 ) -> PoseFit: ...
+def depth_points(
+    depth: npt.NDArray[np.float64],
+    k: list[list[float]],
+    t_world_cam: list[list[float]],
+    *,
+    mask: npt.NDArray[np.bool_] | None = None,
+    stride: int = 1,
+    depth_scale: float = 1.0,
+    max_depth: float = ...,
+) -> npt.NDArray[np.float64]: ...
+def support_points(
+    points: npt.NDArray[np.float64], *, spacing: float
+) -> npt.NDArray[np.float64]: ...
+def obstacles_from_points(
+    points: npt.NDArray[np.float64],
+    *,
+    voxel: float = 0.02,
+    cluster_distance: float = 0.02,
+    min_cluster_points: int = 30,
+    base_z: float | None = None,
+    prefix: str = "unknown",
+) -> list[str]: ...
+def unexplained_points(
+    objects: list[str],
+    unknown: npt.NDArray[np.float64],
+    residual: npt.NDArray[np.float64],
+    *,
+    base_dir: str | os.PathLike[str],
+    distance: float = 0.01,
+) -> npt.NDArray[np.float64]: ...
 def prepare_json(
     text: str,
     *,

@@ -7,10 +7,14 @@ AprilTag or from the depth points inside its mask.
 * :func:`depth_to_points`: a depth image through the intrinsics ``K`` and the extrinsics
   ``T_world_cam`` to world-frame points.
 * :func:`support_points`: candidate points from an observed cloud.
+* :func:`obstacles_from_points`: points no known object explains (or a raw ``(N, 3)``
+  cloud, e.g. Open3D's ``np.asarray(pcd.points)``) to fixed unknown obstacles: Euclidean
+  clusters, each a compound of voxel boxes.
 * :class:`Catalogue` / :class:`Asset`: labels to shipped assets (e.g. from the scenes
   under ``assets/scenes``).
 * :func:`scene_from_detections`: detections to a scene, with a report of what was skipped
-  and why (unknown labels are reported, never guessed).
+  and why (unknown labels are reported, never guessed); what no known object explains
+  becomes unknown obstacles.
 * :func:`detect_apriltags`: AprilTag poses with ``pupil-apriltags``.
 * :class:`Detector` (a protocol) and :class:`OwlVitDetector` (OWL-ViT through
   ``transformers``, the optional extra ``spots[owlvit]``).
@@ -50,6 +54,7 @@ __all__ = [
     "depth_to_points",
     "detect_apriltags",
     "fit_pose",
+    "obstacles_from_points",
     "scene_from_detections",
     "support_points",
 ]
@@ -110,16 +115,13 @@ def depth_to_points(
         if m.shape != d.shape:
             raise SceneError(f"shape {m.shape} differs from the depth's {d.shape}", field="mask")
         valid &= m
-    rows = np.arange(0, d.shape[0], stride)
-    cols = np.arange(0, d.shape[1], stride)
-    sub = valid[np.ix_(rows, cols)]
-    vv, uu = np.nonzero(sub)
-    v = rows[vv].astype(np.float64)
-    u = cols[uu].astype(np.float64)
-    zz = z[rows[vv], cols[uu]]
-    fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
-    cam = np.stack([(u - cx) * zz / fx, (v - cy) * zz / fy, zz], axis=1)
-    out: Array = cam @ t[:3, :3].T + t[:3, 3]
+    if not math.isfinite(float(depth_scale)) or not float(depth_scale) > 0:
+        raise SceneError(f"must be a positive number, got {depth_scale}", field="depth_scale")
+    # The back-projection itself is spots-perception's (`_spots.depth_points`).
+    zz = np.ascontiguousarray(np.where(valid, z, 0.0))
+    out: Array = _spots.depth_points(
+        zz, k.tolist(), t.tolist(), stride=int(stride), max_depth=float(max_depth)
+    )
     return out
 
 
@@ -136,17 +138,60 @@ def support_points(points: npt.ArrayLike, *, spacing: float = 0.02) -> Array:
         raise SceneError(f"expected shape (N, 3), got {p.shape}", field="points")
     if not spacing > 0:
         raise SceneError(f"must be positive, got {spacing}", field="spacing")
-    p = p[np.all(np.isfinite(p), axis=1)]
-    if len(p) == 0:
-        return np.zeros((0, 3))
-    keys = np.floor(p / spacing).astype(np.int64)
-    # Sort by voxel, then by height descending: the first of each voxel is its highest.
-    order = np.lexsort((-p[:, 2], keys[:, 2], keys[:, 1], keys[:, 0]))
-    k = keys[order]
-    first = np.ones(len(k), dtype=bool)
-    first[1:] = np.any(k[1:] != k[:-1], axis=1)
-    out: Array = p[order][first]
+    out: Array = _spots.support_points(np.ascontiguousarray(p), spacing=float(spacing))
     return out
+
+
+#: The label of every unknown obstacle (its ``attributes`` also have ``source: unknown``).
+UNKNOWN_LABEL = "unknown obstacle"
+
+
+def obstacles_from_points(
+    points: npt.ArrayLike,
+    *,
+    voxel: float = 0.02,
+    cluster_distance: float = 0.02,
+    min_cluster_points: int = 30,
+    base_z: float | None = None,
+    prefix: str = "unknown",
+) -> list[dict[str, Any]]:
+    """Fixed unknown obstacles (scene-format object dicts) from world points ``(N, 3)``.
+
+    Works on a raw cloud as well (Open3D: ``np.asarray(pcd.points)``). Points closer than
+    ``cluster_distance`` metres share a cluster (Euclidean clustering); clusters of fewer
+    than ``min_cluster_points`` points are sensor noise and dropped. Each cluster becomes a
+    fixed object named ``{prefix}_{k}``, labelled ``"unknown obstacle"`` with the attribute
+    ``{"source": "unknown"}``, whose geometry is a ``compound`` of boxes on a ``voxel``-sized
+    grid anchored at the world origin: each occupied column from the cluster's lowest point
+    (or ``base_z``) up to the top of its highest voxel, neighbouring columns of one height
+    merged. The boxes cover every point; what lies under a seen surface is taken as solid.
+
+    Limits: at most 1,000,000 points, 1,000 obstacles and 10,000 boxes each; ``voxel`` and
+    ``cluster_distance`` from 0.001 to 1 m (``SceneError`` naming the argument otherwise).
+    """
+    p = _points(points, "points")
+    check_int("min_cluster_points", min_cluster_points, 1, 1_000_000)
+    texts = _spots.obstacles_from_points(
+        p,
+        voxel=float(voxel),
+        cluster_distance=float(cluster_distance),
+        min_cluster_points=min_cluster_points,
+        base_z=None if base_z is None else float(base_z),
+        prefix=prefix,
+    )
+    return [json.loads(t) for t in texts]
+
+
+def _points(points: npt.ArrayLike, name: str) -> Array:
+    try:
+        p = np.ascontiguousarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise SceneError(f"expected an (N, 3) array of numbers: {e}", field=name) from None
+    if p.size == 0:
+        p = p.reshape(0, 3)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise SceneError(f"expected shape (N, 3), got {p.shape}", field=name)
+    return p
 
 
 def fit_pose(
@@ -405,6 +450,11 @@ def scene_from_detections(
     depth_scale: float = 1.0,
     min_points: int = 50,
     max_rms: float = 0.005,
+    unknown: str = "obstacles",
+    voxel: float = 0.02,
+    cluster_distance: float = 0.02,
+    min_cluster_points: int = 30,
+    explained_distance: float = 0.01,
 ) -> PerceivedScene:
     """Turns detections into a scene.
 
@@ -422,10 +472,23 @@ def scene_from_detections(
             the receptacles found, else every fixed object.
         spacing, yaw_deg: as :meth:`Scene.candidates_on`.
         instruction, params: copied into the scene.
+        unknown: ``"obstacles"`` (default): with a depth image, the points that no posed
+            object explains become fixed unknown obstacles (:func:`obstacles_from_points`
+            with ``voxel``, ``cluster_distance`` and ``min_cluster_points``), so nothing is
+            placed inside a real object the catalogue does not know. Those points are the
+            ones of detections that match no catalogue entry or were skipped, and those in
+            no detection's region that lie above a posed fixed object (a support; floors
+            and walls stay out), each kept only when farther than ``explained_distance``
+            metres from every posed object. Their ``poses`` entry is ``"unknown"``.
+            ``"drop"``: such points are left out (the behaviour before obstacles).
 
     Object names are the assets' names, with ``_2``, ``_3``... for repeats.
     """
+    if unknown not in ("obstacles", "drop"):
+        raise SceneError(f"must be 'obstacles' or 'drop', got {unknown!r}", field="unknown")
     scene = PerceivedScene(params=params, instruction=instruction)
+    unexplained: list[Array] = []
+    regions: list[npt.NDArray[np.bool_]] = []
     d_arr = np.asarray(depth) if depth is not None else None
     k_arr = _matrix(K, (3, 3), "K") if K is not None else None
     t_arr = _matrix(T_world_cam, (4, 4), "T_world_cam") if T_world_cam is not None else None
@@ -435,6 +498,13 @@ def scene_from_detections(
         asset = catalogue.get(det.label)
         if asset is None:
             scene.skipped.append(Skipped(i, det.label, "label not in the catalogue"))
+            if d_arr is not None and k_arr is not None and t_arr is not None:
+                region = _region(det, d_arr.shape, i)
+                if region is not None:
+                    regions.append(region)
+                    unexplained.append(
+                        depth_to_points(d_arr, k_arr, t_arr, mask=region, depth_scale=depth_scale)
+                    )
             continue
         how: PoseFit | str
         if det.tag_pose is not None:
@@ -456,14 +526,17 @@ def scene_from_detections(
             if region is None:
                 scene.skipped.append(Skipped(i, det.label, "has neither a mask nor a box"))
                 continue
+            regions.append(region)
             pts = depth_to_points(d_arr, k_arr, t_arr, mask=region, depth_scale=depth_scale)
             if len(pts) < min_points:
+                unexplained.append(pts)
                 scene.skipped.append(
                     Skipped(i, det.label, f"only {len(pts)} depth points (need {min_points})")
                 )
                 continue
             fit = fit_pose(asset, pts, viewpoint=t_arr[:3, 3])
             if not fit.rms <= max_rms:
+                unexplained.append(pts)
                 scene.skipped.append(
                     Skipped(
                         i,
@@ -491,6 +564,18 @@ def scene_from_detections(
         )
         scene.poses[name] = how
         by_label.setdefault(_norm(asset.label), []).append(name)
+
+    if unknown == "obstacles" and d_arr is not None and k_arr is not None and t_arr is not None:
+        _add_obstacles(
+            scene,
+            unexplained,
+            regions,
+            (d_arr, k_arr, t_arr, depth_scale),
+            voxel=voxel,
+            cluster_distance=cluster_distance,
+            min_cluster_points=min_cluster_points,
+            explained_distance=explained_distance,
+        )
 
     if target is not None:
         t = catalogue.get(target)
@@ -526,6 +611,53 @@ def scene_from_detections(
     if on:
         scene.candidates_on(on, spacing=spacing, yaw_deg=yaw_deg)
     return scene
+
+
+def _add_obstacles(
+    scene: PerceivedScene,
+    unexplained: list[Array],
+    regions: list[npt.NDArray[np.bool_]],
+    view: tuple[npt.NDArray[Any], Array, Array, float],
+    *,
+    voxel: float,
+    cluster_distance: float,
+    min_cluster_points: int,
+    explained_distance: float,
+) -> None:
+    """Adds the unknown obstacles of :func:`scene_from_detections` to ``scene``."""
+    d_arr, k_arr, t_arr, depth_scale = view
+    free = np.ones(d_arr.shape, dtype=bool)
+    for r in regions:
+        free &= ~r
+    residual = depth_to_points(d_arr, k_arr, t_arr, mask=free, depth_scale=depth_scale)
+    unknown_pts = np.concatenate(unexplained) if unexplained else np.zeros((0, 3))
+    pts = _spots.unexplained_points(
+        [json.dumps(o) for o in scene.objects],
+        np.ascontiguousarray(unknown_pts),
+        np.ascontiguousarray(residual),
+        base_dir=Path.cwd(),
+        distance=float(explained_distance),
+    )
+    names = {o["name"] for o in scene.objects}
+    prefix = "unknown"
+    while any(n.startswith(prefix) for n in names):
+        prefix += "_"
+    for o in obstacles_from_points(
+        pts,
+        voxel=voxel,
+        cluster_distance=cluster_distance,
+        min_cluster_points=min_cluster_points,
+        prefix=prefix,
+    ):
+        scene.add_object(
+            o["name"],
+            o["geometry"],
+            pose=o["pose"],
+            label=o["label"],
+            attributes=o["attributes"],
+            fixed=True,
+        )
+        scene.poses[o["name"]] = "unknown"
 
 
 def _region(det: Detection, shape: tuple[int, ...], i: int) -> npt.NDArray[np.bool_] | None:

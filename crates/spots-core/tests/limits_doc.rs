@@ -46,6 +46,12 @@ fn the_limits_table_matches_the_code() {
     has("MAX_FRICTION", &[e(l::MAX_FRICTION)]);
     has("MAX_OBJECTS", &[n(l::MAX_OBJECTS)]);
     has("MAX_PARTS", &[n(l::MAX_PARTS)]);
+    has("MAX_OBSTACLE_POINTS", &[n(l::MAX_OBSTACLE_POINTS)]);
+    has("MAX_OBSTACLES", &[n(l::MAX_OBSTACLES)]);
+    has(
+        "OBSTACLE_VOXEL_RANGE",
+        &[e(l::OBSTACLE_VOXEL_RANGE.0), e(l::OBSTACLE_VOXEL_RANGE.1)],
+    );
     has("MAX_CANDIDATES", &[n(l::MAX_CANDIDATES)]);
     has("MAX_SURFACE_SAMPLES", &[n(l::MAX_SURFACE_SAMPLES)]);
     has("MIN_TIMESTEP", &["1e-5".into()]);

@@ -18,8 +18,7 @@ use spots_core::geometry::{to_ppose, to_pvec};
 use spots_core::math::Pose;
 use spots_core::scene::{Geometry, Object, PoseSpec};
 use spots_perception::{
-    Asset, Camera, Catalogue, DepthImage, ReconstructOptions, Reconstruction, Segment,
-    reconstruct,
+    Asset, Camera, Catalogue, DepthImage, ReconstructOptions, Reconstruction, Segment, reconstruct,
 };
 
 /// Image size and focal length (pixels).
@@ -70,12 +69,7 @@ pub fn camera() -> Camera {
     let z = (at - eye).normalize();
     let x = z.cross(DVec3::Z).normalize();
     let y = z.cross(x);
-    let t = DMat4::from_cols(
-        x.extend(0.0),
-        y.extend(0.0),
-        z.extend(0.0),
-        eye.extend(1.0),
-    );
+    let t = DMat4::from_cols(x.extend(0.0), y.extend(0.0), z.extend(0.0), eye.extend(1.0));
     let k = [
         [F, 0.0, (W as f64 - 1.0) / 2.0],
         [0.0, F, (H as f64 - 1.0) / 2.0],

@@ -327,8 +327,7 @@ impl FitOptions {
         if self.yaw.is_some_and(|y| !y.is_finite()) {
             return bad("yaw_deg", format!("must be finite, got {:?}", self.yaw));
         }
-        if !(self.inlier_floor.is_finite() && self.inlier_floor > 0.0 && self.inlier_floor <= 1.0)
-        {
+        if !(self.inlier_floor.is_finite() && self.inlier_floor > 0.0 && self.inlier_floor <= 1.0) {
             return bad(
                 "inlier_floor",
                 format!("must be in (0, 1] metres, got {}", self.inlier_floor),
@@ -362,7 +361,11 @@ impl FitOptions {
 ///
 /// # Errors
 /// Too few points, or a geometry with no parts.
-pub fn fit_points(parts: &[ConvexPart], obs: &[DVec3], o: &FitOptions) -> Result<PoseFit, PerceptionError> {
+pub fn fit_points(
+    parts: &[ConvexPart],
+    obs: &[DVec3],
+    o: &FitOptions,
+) -> Result<PoseFit, PerceptionError> {
     if parts.is_empty() {
         return Err(PerceptionError::input("geometry", "has no collision parts"));
     }

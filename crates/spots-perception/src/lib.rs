@@ -22,7 +22,9 @@ pub mod reconstruct;
 
 pub use error::PerceptionError;
 pub use fit::{FitOptions, PoseFit, fit_geometry, fit_points};
-pub use obstacles::{ObstacleOptions, SceneShapes, UNKNOWN_LABEL, UNKNOWN_SOURCE, obstacles_from_points};
+pub use obstacles::{
+    ObstacleOptions, SceneShapes, UNKNOWN_LABEL, UNKNOWN_SOURCE, obstacles_from_points,
+};
 pub use points::{Camera, DepthImage, depth_to_points, support_points};
 pub use reconstruct::{
     Asset, Catalogue, ReconstructOptions, Reconstruction, Segment, Skipped, reconstruct,

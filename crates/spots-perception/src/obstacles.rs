@@ -25,10 +25,12 @@ use std::path::Path;
 use glam::DVec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use parry3d::math::Pose as PPose;
-use parry3d::query::{PointQuery, Ray, RayCast};
+use parry3d::query::Ray;
 use parry3d::shape::SharedShape;
 use rayon::prelude::*;
-use spots_core::geometry::{MeshCache, convex_parts, parry_compound, pose_from_spec, to_ppose, to_pvec};
+use spots_core::geometry::{
+    MeshCache, convex_parts, parry_compound, pose_from_spec, to_ppose, to_pvec,
+};
 use spots_core::limits::{MAX_OBSTACLE_POINTS, MAX_OBSTACLES, MAX_PARTS, OBSTACLE_VOXEL_RANGE};
 use spots_core::scene::{Geometry, Object, Part, PoseSpec};
 
@@ -92,8 +94,7 @@ impl ObstacleOptions {
                 ));
             }
         }
-        if !(self.explained_distance.is_finite() && (0.0..=hi).contains(&self.explained_distance))
-        {
+        if !(self.explained_distance.is_finite() && (0.0..=hi).contains(&self.explained_distance)) {
             return Err(PerceptionError::input(
                 "explained_distance",
                 format!("must be from 0 to {hi} m, got {}", self.explained_distance),
@@ -349,7 +350,12 @@ impl SceneShapes {
         field: &str,
         cache: &mut MeshCache,
     ) -> Result<(), PerceptionError> {
-        let parts = convex_parts(&object.geometry, &format!("{field}.geometry"), base_dir, cache)?;
+        let parts = convex_parts(
+            &object.geometry,
+            &format!("{field}.geometry"),
+            base_dir,
+            cache,
+        )?;
         self.shapes.push((
             to_ppose(&pose_from_spec(&object.pose)),
             parry_compound(&parts),
@@ -379,9 +385,7 @@ impl SceneShapes {
     /// no segment) those that are also above a support, so floors and walls stay out.
     /// Order is kept: `unknown`'s first.
     pub fn unexplained(&self, unknown: &[DVec3], residual: &[DVec3], distance: f64) -> Vec<DVec3> {
-        let a = unknown
-            .par_iter()
-            .filter(|p| !self.explains(**p, distance));
+        let a = unknown.par_iter().filter(|p| !self.explains(**p, distance));
         let b = residual
             .par_iter()
             .filter(|p| self.above_support(**p) && !self.explains(**p, distance));

@@ -138,7 +138,10 @@ pub fn depth_to_points(
         ));
     }
     if max_depth.is_nan() {
-        return Err(PerceptionError::input("max_depth", "must be a number, got NaN"));
+        return Err(PerceptionError::input(
+            "max_depth",
+            "must be a number, got NaN",
+        ));
     }
     if let Some(m) = mask
         && m.len() != image.depth.len()

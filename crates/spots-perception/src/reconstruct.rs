@@ -31,7 +31,11 @@ pub struct Catalogue {
 }
 
 fn norm(label: &str) -> String {
-    label.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase()
+    label
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+        .to_lowercase()
 }
 
 impl Catalogue {
@@ -50,7 +54,10 @@ impl Catalogue {
             };
             let key = norm(label);
             if key.is_empty() {
-                return Err(PerceptionError::input("label", "an asset has an empty label"));
+                return Err(PerceptionError::input(
+                    "label",
+                    "an asset has an empty label",
+                ));
             }
             if out.contains_key(&key) {
                 return Err(PerceptionError::input(
@@ -182,14 +189,22 @@ pub fn reconstruct(
     let mut shapes = SceneShapes::default();
     let mut cache = spots_core::geometry::MeshCache::default();
     for (i, s) in segments.iter().enumerate() {
-        let pts = depth_to_points(image, camera, Some(&s.mask), 1, o.depth_scale, f64::INFINITY)?;
+        let pts = depth_to_points(
+            image,
+            camera,
+            Some(&s.mask),
+            1,
+            o.depth_scale,
+            f64::INFINITY,
+        )?;
         let skip = |reason: String| Skipped {
             index: i,
             label: s.label.clone(),
             reason,
         };
         let Some(asset) = catalogue.get(&s.label) else {
-            out.skipped.push(skip("label not in the catalogue".to_owned()));
+            out.skipped
+                .push(skip("label not in the catalogue".to_owned()));
             unknown.extend(pts);
             continue;
         };

@@ -48,7 +48,11 @@ pub fn depth_points<'py>(
             if m.shape() != d.shape() {
                 return Err(Failure::input(
                     "mask",
-                    format!("shape {:?} differs from the depth's {:?}", m.shape(), d.shape()),
+                    format!(
+                        "shape {:?} differs from the depth's {:?}",
+                        m.shape(),
+                        d.shape()
+                    ),
                 )
                 .into_pyerr(py));
             }
@@ -149,7 +153,12 @@ pub fn unexplained_points<'py>(
             })
             .collect::<Result<_, _>>()?;
         let shapes = SceneShapes::new(&objs, &base_dir)?;
-        let keep = |v: &[DVec3]| v.iter().copied().filter(|p| p.is_finite()).collect::<Vec<_>>();
+        let keep = |v: &[DVec3]| {
+            v.iter()
+                .copied()
+                .filter(|p| p.is_finite())
+                .collect::<Vec<_>>()
+        };
         Ok(shapes.unexplained(&keep(&u), &keep(&r), distance))
     })?;
     Ok(to_array(&out).into_pyarray(py))
