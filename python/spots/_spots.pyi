@@ -101,7 +101,7 @@ def obstacles_from_points(
     cluster_distance: float = 0.02,
     min_cluster_points: int = 30,
     base_z: float | None = None,
-    prefix: str = "unknown",
+    prefix: str = ...,
 ) -> list[str]: ...
 def unexplained_points(
     objects: list[str],

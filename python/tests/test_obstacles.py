@@ -85,14 +85,14 @@ def observe(with_box: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     return depth, ids, k, t_wc
 
 
-def perceive(unknown: str) -> P.PerceivedScene:
+def perceive(unknown: str, *, segment_box: bool = True) -> P.PerceivedScene:
     depth, ids, k, t_wc = observe(with_box=True)
     cat = P.Catalogue.from_scene(SCENE, tag_offsets={"table": np.eye(4)})
-    dets = [
-        # The table comes from its tag; the box is a segment the catalogue does not know.
-        P.Detection("table", tag_pose=np.eye(4), mask=ids == 0),
-        P.Detection("cardboard box", mask=ids == 1),
-    ]
+    # The table comes from its tag; the box is a segment the catalogue does not know (or,
+    # with segment_box=False, no detector saw it at all).
+    dets = [P.Detection("table", tag_pose=np.eye(4), mask=ids == 0)]
+    if segment_box:
+        dets.append(P.Detection("cardboard box", mask=ids == 1))
     scene = P.scene_from_detections(
         dets,
         cat,
@@ -149,6 +149,17 @@ def test_an_unknown_box_becomes_an_obstacle_and_placements_avoid_it() -> None:
     assert not overlaps_box(with_ob.candidates.positions[:, :2]).any()
     assert with_ob.best is not None
     assert not overlaps_box(np.asarray([with_ob.best["position"][:2]])).any()
+
+
+def test_residual_points_above_the_table_become_an_obstacle() -> None:
+    # No detection covers the box: its points are residual, above the table, unexplained.
+    scene = perceive("obstacles", segment_box=False)
+    assert scene.skipped == []
+    assert [o["name"] for o in scene.objects] == ["table", "unknown_1"]
+    ob = scene.object("unknown_1")
+    np.testing.assert_allclose(ob["pose"]["position"][:2], BOX_CENTRE[:2], atol=0.03)
+    # The floor and the table legs are not above a support; the table top is explained.
+    assert [o["name"] for o in perceive("drop", segment_box=False).objects] == ["table"]
 
 
 def test_unknown_must_be_obstacles_or_drop() -> None:

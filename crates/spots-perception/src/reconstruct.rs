@@ -159,7 +159,9 @@ pub fn pose_spec(m: DMat4) -> PoseSpec {
 /// kept only when farther than `explained_distance` from every posed object.
 ///
 /// # Errors
-/// A mask of the wrong size, bad options, or a geometry the core refuses.
+/// A mask of the wrong size, bad options (`max_rms` outside (0, 1] m, `min_points` above
+/// [`crate::points::MAX_PIXELS`], or a bad fit or obstacle option), or a geometry the core
+/// refuses.
 pub fn reconstruct(
     segments: &[Segment],
     catalogue: &Catalogue,
@@ -170,6 +172,23 @@ pub fn reconstruct(
     if let Some(ob) = &o.obstacles {
         ob.check()?;
     }
+    if !(o.max_rms.is_finite() && o.max_rms > 0.0 && o.max_rms <= 1.0) {
+        return Err(PerceptionError::input(
+            "max_rms",
+            format!("must be in (0, 1] metres, got {}", o.max_rms),
+        ));
+    }
+    if o.min_points > crate::points::MAX_PIXELS {
+        return Err(PerceptionError::input(
+            "min_points",
+            format!(
+                "must be at most {}, got {}",
+                crate::points::MAX_PIXELS,
+                o.min_points
+            ),
+        ));
+    }
+    o.fit.check()?;
     let n = image.depth.len();
     for (i, s) in segments.iter().enumerate() {
         if s.mask.len() != n {
@@ -218,7 +237,7 @@ pub fn reconstruct(
             continue;
         }
         let fit = fit_geometry(&asset.object.geometry, &asset.base_dir, &pts, &fit_opts)?;
-        if !(fit.rms <= o.max_rms) {
+        if fit.rms.is_nan() || fit.rms > o.max_rms {
             out.skipped.push(skip(format!(
                 "pose fit RMS {:.1} mm is above max_rms {:.1} mm",
                 fit.rms * 1000.0,

@@ -65,3 +65,80 @@ fn the_example_reconstructs_its_scene() {
         .collect();
     assert_eq!(names, ["table", "tray", "unknown_1"]);
 }
+
+/// The example's world seen without a segment for the unknown box: its points are in no
+/// segment but above the table, so they still become an obstacle; with obstacles off, not.
+#[test]
+fn residual_points_above_a_support_become_obstacles() {
+    use spots_perception::{
+        Catalogue, DepthImage, ObstacleOptions, ReconstructOptions, Segment, reconstruct,
+    };
+    let camera = example::camera();
+    let (depth, ids) = example::render(&camera);
+    let image = DepthImage::new(example::W, example::H, &depth).expect("image");
+    let segments: Vec<Segment> = (0..2)
+        .map(|i| Segment {
+            label: example::WORLD[i].label.to_owned(),
+            mask: ids.iter().map(|id| *id == Some(i)).collect(),
+        })
+        .collect();
+    let table: spots_core::scene::Object = serde_json::from_value(serde_json::json!({
+        "name": "table", "label": "table",
+        "geometry": {"type": "box", "size": example::WORLD[0].size},
+    }))
+    .expect("object");
+    let mut tray = table.clone();
+    tray.name = "tray".into();
+    tray.label = "tray".into();
+    tray.geometry = Geometry::Box {
+        size: example::WORLD[1].size,
+    };
+    let cat = Catalogue::new([table, tray].map(|object| spots_perception::Asset {
+        object,
+        base_dir: ".".into(),
+    }))
+    .expect("catalogue");
+    let rec = reconstruct(
+        &segments,
+        &cat,
+        &image,
+        &camera,
+        &ReconstructOptions::default(),
+    )
+    .expect("reconstruct");
+    assert!(rec.skipped.is_empty(), "{:?}", rec.skipped);
+    assert_eq!(rec.obstacles, 1);
+    let ob = rec.objects.last().expect("objects");
+    let c = DVec3::from_array(ob.pose.position);
+    let b = &example::WORLD[2];
+    assert!((c.truncate() - DVec3::from_array(b.centre).truncate()).length() < 0.03, "{c}");
+    let off = ReconstructOptions {
+        obstacles: None,
+        ..ReconstructOptions::default()
+    };
+    let rec = reconstruct(&segments, &cat, &image, &camera, &off).expect("reconstruct");
+    assert_eq!(rec.obstacles, 0);
+    assert_eq!(rec.objects.len(), 2);
+    // Bad options are named.
+    let bad = ReconstructOptions {
+        max_rms: 0.0,
+        ..ReconstructOptions::default()
+    };
+    let e = reconstruct(&segments, &cat, &image, &camera, &bad).unwrap_err();
+    assert!(e.to_string().starts_with("max_rms"), "{e}");
+    let bad = ReconstructOptions {
+        obstacles: Some(ObstacleOptions {
+            voxel: 0.0,
+            ..ObstacleOptions::default()
+        }),
+        ..ReconstructOptions::default()
+    };
+    let e = reconstruct(&segments, &cat, &image, &camera, &bad).unwrap_err();
+    assert!(e.to_string().starts_with("voxel"), "{e}");
+    let short = [Segment {
+        label: "table".into(),
+        mask: vec![true; 3],
+    }];
+    let e = reconstruct(&short, &cat, &image, &camera, &off).unwrap_err();
+    assert!(e.to_string().starts_with("segments[0].mask"), "{e}");
+}

@@ -67,7 +67,7 @@ fn depth_to_points_inverts_the_projection() {
     for v in 0..h {
         for u in 0..w {
             let z = depth[v * w + u];
-            if !(z > 0.0) {
+            if z.is_nan() || z <= 0.0 {
                 continue;
             }
             let c = inv.transform_point3(pts[n]);
