@@ -43,6 +43,7 @@ from .errors import SceneError, check_int
 from .scene import Scene, pose_dict
 
 __all__ = [
+    "UNKNOWN_LABEL",
     "Asset",
     "Catalogue",
     "Detection",
@@ -92,12 +93,14 @@ def depth_to_points(
             Zero, negative, NaN and infinite pixels have no point.
         K: ``3x3`` intrinsics ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` (pixel centres at
             integer coordinates, as OpenCV).
-        T_world_cam: ``4x4`` pose of the camera's optical frame in the world.
+        T_world_cam: ``4x4`` pose of the camera's optical frame in the world: a rigid
+            transform (orthonormal rotation to 1e-6, last row ``[0, 0, 0, 1]``).
         mask: optional ``(H, W)`` boolean mask: only these pixels.
         stride: use every ``stride``-th row and column.
         max_depth: drop points farther than this (metres).
 
-    Points come in row-major pixel order.
+    Points come in row-major pixel order. The back-projection is ``spots-perception``'s
+    (the Rust crate), so a Rust controller gets the same points.
     """
     d = np.asarray(depth)
     if d.ndim != 2:
@@ -187,7 +190,7 @@ def _points(points: npt.ArrayLike, name: str) -> Array:
         p = np.ascontiguousarray(points, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise SceneError(f"expected an (N, 3) array of numbers: {e}", field=name) from None
-    if p.size == 0:
+    if p.ndim == 1 and p.size == 0:
         p = p.reshape(0, 3)
     if p.ndim != 2 or p.shape[1] != 3:
         raise SceneError(f"expected shape (N, 3), got {p.shape}", field=name)
