@@ -4,7 +4,8 @@
 //! needs no files: a table, a tray on it that the catalogue knows, and a box it does not
 //! know. The table and the tray are posed by the depth fit; the unknown box becomes an
 //! unknown obstacle; the scene (with a small target and candidates on the table) is
-//! validated by `spots-core` and printed.
+//! validated by `spots-core`, verified with the rapier backend, and printed with the
+//! recommended placements.
 //!
 //! Run: `cargo run --release -p spots-perception --example reconstruct`
 
@@ -136,12 +137,21 @@ fn asset(name: &str, label: &str, size: [f64; 3]) -> Asset {
     }
 }
 
-/// Renders the world, reconstructs it, and returns the reconstruction and the scene JSON
-/// (validated).
+/// What [`run`] gives: the reconstruction, the scene JSON and its verification.
+pub struct Outcome {
+    /// Posed objects, obstacles, fits and skipped segments.
+    pub reconstruction: Reconstruction,
+    /// The scene, as scene-format JSON.
+    pub scene: serde_json::Value,
+    /// The verification of the scene (rapier backend).
+    pub result: spots_core::VerifyResult,
+}
+
+/// Renders the world, reconstructs it, validates and verifies the scene.
 ///
 /// # Errors
-/// A reconstruction or scene validation failure, as text.
-pub fn run() -> Result<(Reconstruction, serde_json::Value), String> {
+/// A reconstruction, validation or verification failure, as text.
+pub fn run() -> Result<Outcome, String> {
     let camera = camera();
     let (depth, ids) = render(&camera);
     let image = DepthImage::new(W, H, &depth).map_err(|e| e.to_string())?;
@@ -177,16 +187,32 @@ pub fn run() -> Result<(Reconstruction, serde_json::Value), String> {
             "orientations": [{"name": "upright"}],
         },
         "candidates": {"on": ["table"], "spacing": 0.05},
+        "params": {"samples": 4},
     });
     let parsed = spots_core::load::parse_scene(&scene.to_string()).map_err(|e| e.to_string())?;
-    spots_core::load::validate(&parsed, std::path::Path::new(".")).map_err(|e| e.to_string())?;
-    Ok((rec, scene))
+    let src = spots_core::load::from_scene(parsed, ".").map_err(|e| e.to_string())?;
+    let run = spots_core::verify(
+        &src,
+        &spots_physics::RapierBackend::default(),
+        &spots_core::VerifyOptions::default(),
+        &|_| {},
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(Outcome {
+        reconstruction: rec,
+        scene,
+        result: run.result,
+    })
 }
 
 #[allow(dead_code)] // also compiled into the test, which calls `run` only
 fn main() {
     match run() {
-        Ok((rec, scene)) => {
+        Ok(Outcome {
+            reconstruction: rec,
+            scene,
+            result,
+        }) => {
             for s in &rec.skipped {
                 eprintln!("segment {} ({}): {}", s.index, s.label, s.reason);
             }
@@ -199,6 +225,16 @@ fn main() {
                 );
             }
             eprintln!("{} unknown obstacle(s)", rec.obstacles);
+            eprintln!(
+                "{} of {} candidates stable",
+                result.stats.stable, result.stats.tested
+            );
+            for c in &result.candidates {
+                eprintln!(
+                    "place at {:?}, quaternion [w, x, y, z] {:?}",
+                    c.position, c.quaternion
+                );
+            }
             println!(
                 "{}",
                 serde_json::to_string_pretty(&scene).expect("JSON of plain values")

@@ -4,13 +4,17 @@
 #[path = "../examples/reconstruct.rs"]
 mod example;
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use spots_core::scene::Geometry;
 use spots_perception::{UNKNOWN_LABEL, UNKNOWN_SOURCE};
 
 #[test]
 fn the_example_reconstructs_its_scene() {
-    let (rec, scene) = example::run().expect("the example runs");
+    let example::Outcome {
+        reconstruction: rec,
+        scene,
+        result,
+    } = example::run().expect("the example runs");
     assert!(
         rec.skipped.iter().all(|s| s.label == "cardboard box"),
         "{:?}",
@@ -64,6 +68,30 @@ fn the_example_reconstructs_its_scene() {
         .map(|o| o["name"].as_str().expect("name"))
         .collect();
     assert_eq!(names, ["table", "tray", "unknown_1"]);
+    // The verified placements keep clear of the unknown box (the cube's half diagonal is
+    // under 0.036 m) and of the tray.
+    assert!(result.stats.stable > 0 && !result.candidates.is_empty());
+    let clear = |p: [f64; 3], t: &example::TrueBox| {
+        let r = DQuat::from_rotation_z(-t.yaw_deg.to_radians());
+        let local = r * (DVec3::from_array(p) - DVec3::from_array(t.centre));
+        let h = DVec3::from_array(t.size) * 0.5;
+        let d = (local.abs() - h).max(DVec3::ZERO).truncate().length();
+        d > 0.035
+    };
+    let stable: Vec<[f64; 3]> = result
+        .tested
+        .iter()
+        .filter(|t| t.stable)
+        .filter_map(|t| t.start.as_ref().map(|s| s.position))
+        .collect();
+    assert_eq!(stable.len(), result.stats.stable);
+    for p in stable
+        .iter()
+        .chain(result.candidates.iter().map(|c| &c.position))
+    {
+        assert!(clear(*p, &example::WORLD[2]), "{p:?}");
+        assert!(clear(*p, &example::WORLD[1]), "{p:?}");
+    }
 }
 
 /// The example's world seen without a segment for the unknown box: its points are in no
@@ -111,7 +139,10 @@ fn residual_points_above_a_support_become_obstacles() {
     let ob = rec.objects.last().expect("objects");
     let c = DVec3::from_array(ob.pose.position);
     let b = &example::WORLD[2];
-    assert!((c.truncate() - DVec3::from_array(b.centre).truncate()).length() < 0.03, "{c}");
+    assert!(
+        (c.truncate() - DVec3::from_array(b.centre).truncate()).length() < 0.03,
+        "{c}"
+    );
     let off = ReconstructOptions {
         obstacles: None,
         ..ReconstructOptions::default()
