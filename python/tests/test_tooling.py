@@ -51,6 +51,9 @@ rack_mask: npt.NDArray[np.bool_] = np.zeros((4, 4), dtype=bool)
 gray: npt.NDArray[np.uint8] = np.zeros((4, 4), dtype=np.uint8)
 path = "assets/scenes/dish_rack_medium.json"
 scene = spots.Scene()
+class _Cloud:  # an Open3D PointCloud, as far as the examples use it
+    points: npt.NDArray[np.float64] = np.zeros((0, 3))
+pcd = _Cloud()
 """
 
 
