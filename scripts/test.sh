@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every check and test: formatting, clippy (the whole workspace, spots-py included),
-# the Rust workspace (release profile: rollouts are slow in debug) and the
-# Python package. Installs what the tests need first (idempotent).
+# the Rust workspace (release profile: rollouts are slow in debug), the wheels installed
+# into a fresh venv (scripts/test-wheel.sh) and the Python package. Installs what the tests need first (idempotent).
 #
 #   bash scripts/test.sh
 set -euo pipefail
@@ -11,4 +11,6 @@ cargo fmt --all --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --release --workspace --exclude spots-py
 bash scripts/build-python.sh
+# The built wheels in a fresh venv outside the checkout (embedded reasoner, rapier and mujoco).
+bash scripts/test-wheel.sh
 .venv/bin/python -m pytest python/tests -q

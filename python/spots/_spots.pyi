@@ -15,11 +15,13 @@ __all__ = [
     "__version__",
     "backend_names",
     "fit_upright",
+    "model_dir",
     "prepare_file",
     "prepare_json",
     "reason_json",
     "reasoner_names",
     "scene_schema",
+    "set_model_dir",
     "validate_json",
     "verify_file",
     "verify_json",
@@ -66,6 +68,8 @@ def reason_json(
     llm_budget: float | None = None,
 ) -> list[dict[str, Any]]: ...
 def reasoner_names() -> list[str]: ...
+def set_model_dir(path: str | os.PathLike[str] | None) -> None: ...
+def model_dir() -> str: ...
 def fit_upright(
     geometry: str,
     points: npt.NDArray[np.float64],

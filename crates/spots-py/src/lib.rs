@@ -32,6 +32,8 @@ fn _spots(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(verify::backend_names, m)?)?;
     m.add_function(wrap_pyfunction!(reason::reason_json, m)?)?;
     m.add_function(wrap_pyfunction!(reason::reasoner_names, m)?)?;
+    m.add_function(wrap_pyfunction!(reason::set_model_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(reason::model_dir, m)?)?;
     m.add_function(wrap_pyfunction!(fit::fit_upright, m)?)?;
     m.add_function(wrap_pyfunction!(shard::prepare_json, m)?)?;
     m.add_function(wrap_pyfunction!(shard::prepare_file, m)?)?;

@@ -84,3 +84,21 @@ pub fn reason_json(
 pub fn reasoner_names() -> Vec<&'static str> {
     REASONERS.to_vec()
 }
+
+/// Sets (or with `None` clears) the model folder of the embedded reasoner for this process,
+/// used when no `SPOTS_MODEL_DIR` is set: the `spots` package calls it at import with the
+/// model package it found in its own environment (see `spots_reason::find_model_dir`).
+#[pyfunction]
+pub fn set_model_dir(path: Option<PathBuf>) {
+    spots_reason::set_host_model_dir(path);
+}
+
+/// The folder the embedded reasoner loads its model from, as `spots_reason::find_model_dir`
+/// finds it now.
+///
+/// # Errors
+/// `spots.ReasonerError` listing every folder searched when the model is not found.
+#[pyfunction]
+pub fn model_dir(py: Python<'_>) -> PyResult<PathBuf> {
+    spots_reason::find_model_dir(None).map_err(|e| Failure::from(e).into_pyerr(py))
+}

@@ -45,7 +45,10 @@ mod ranking;
 pub mod scene;
 
 pub use criteria::{CRITERIA, Criterion, criteria_in};
-pub use embed::{Embedder, Embedding, MODEL_DIR_ENV, MODEL_FILES, cosine, find_model_dir};
+pub use embed::{
+    Embedder, Embedding, MODEL_DIR_ENV, MODEL_FILES, PACKAGE_SUBDIRS, cosine, find_model_dir,
+    host_model_dir, set_host_model_dir,
+};
 pub use embedded::{EMBEDDED_NAME, EmbeddedReasoner};
 pub use error::ReasonError;
 pub use examples_bench::{
