@@ -292,4 +292,4 @@ def model_dir() -> Path:
         ReasonerError: the model is not found; the message lists every folder searched and
             how to install it.
     """
-    return Path(_spots.model_dir())
+    return _spots.model_dir()

@@ -1,6 +1,7 @@
 """Type stubs of the compiled module ``spots._spots`` (checked with ``mypy.stubtest``)."""
 
 import os
+from pathlib import Path
 from typing import Any, final
 
 import numpy as np
@@ -69,7 +70,7 @@ def reason_json(
 ) -> list[dict[str, Any]]: ...
 def reasoner_names() -> list[str]: ...
 def set_model_dir(path: str | os.PathLike[str] | None) -> None: ...
-def model_dir() -> str: ...
+def model_dir() -> Path: ...
 def fit_upright(
     geometry: str,
     points: npt.NDArray[np.float64],
