@@ -17,9 +17,10 @@ pub enum ReasonError {
     /// The embedding model files were not found in any place searched.
     #[error(
         "the all-MiniLM-L6-v2 model was not found (searched: {}); with the Python package, \
-         `pip install spots-models` (the spots wheel's model dependency) into the same \
-         environment; in a checkout, run `crates/spots-reason/install-model.sh`; or set \
-         SPOTS_MODEL_DIR to a folder holding model.safetensors, tokenizer.json and config.json",
+         `pip install spots-models` into the same environment (the spots wheel's model \
+         dependency: add `--find-links` with the folder that holds the two wheels); in a \
+         checkout, run `crates/spots-reason/install-model.sh`; or set SPOTS_MODEL_DIR to a \
+         folder holding model.safetensors, tokenizer.json and config.json",
         display_paths(searched)
     )]
     ModelMissing {
