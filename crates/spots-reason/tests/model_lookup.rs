@@ -22,7 +22,7 @@ fn the_host_folder_is_used_and_checked() {
     assert_eq!(host_model_dir().as_deref(), Some(empty.as_path()));
     let err = find_model_dir(None).expect_err("the host folder has no model");
     assert!(
-        matches!(&err, ReasonError::ModelMissing { searched } if searched == &[empty.clone()]),
+        matches!(&err, ReasonError::ModelMissing { searched } if searched.as_slice() == std::slice::from_ref(&empty)),
         "{err}"
     );
     assert!(err.to_string().contains("spots-no-model-"), "{err}");
