@@ -1,6 +1,7 @@
 """Type stubs of the compiled module ``spots._spots`` (checked with ``mypy.stubtest``)."""
 
 import os
+from pathlib import Path
 from typing import Any, final
 
 import numpy as np
@@ -27,12 +28,14 @@ __all__ = [
     "backend_names",
     "depth_points",
     "fit_upright",
+    "model_dir",
     "obstacles_from_points",
     "prepare_file",
     "prepare_json",
     "reason_json",
     "reasoner_names",
     "scene_schema",
+    "set_model_dir",
     "support_points",
     "unexplained_points",
     "validate_json",
@@ -83,6 +86,8 @@ def reason_json(
     llm_budget: float | None = None,
 ) -> list[Ranking]: ...
 def reasoner_names() -> list[str]: ...
+def set_model_dir(path: str | os.PathLike[str] | None) -> None: ...
+def model_dir() -> Path: ...
 def fit_upright(
     geometry: str,
     points: npt.NDArray[np.float64],
