@@ -3,9 +3,9 @@
 //! Every body becomes a list of [`ConvexPart`]s (boxes, spheres, cylinders, capsules and
 //! convex hulls), each with a pose in the body frame. Both backends consume the same parts:
 //! rapier as a compound collider, MuJoCo as one geom per part (MuJoCo collides only the
-//! convex hull of a mesh, so a non-convex mesh must arrive already split). Meshes are read
-//! with `tobj` (OBJ) and `stl_io` (STL); decomposition uses parry's VHACD; URDF collision
-//! geometry is read with `urdf-rs`.
+//! convex hull of a mesh, so a non-convex mesh must arrive already split). Mesh files are
+//! read by [`crate::mesh`] (OBJ, STL, COLLADA, PLY, glTF/GLB), or given inline; decomposition
+//! uses parry's VHACD; URDF collision geometry is read with `urdf-rs`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -250,15 +250,33 @@ pub fn convex_parts(
         }),
         Geometry::Mesh {
             file,
+            vertices,
+            faces,
             scale,
             collision,
         } => {
+            let scale = DVec3::from_array(*scale);
+            if let (Some(v), Some(f)) = (vertices, faces) {
+                // Inline: checked by `load::validate_geometry`; nothing to cache.
+                let verts: Vec<DVec3> =
+                    v.iter().map(|p| DVec3::from_array(*p) * scale).collect();
+                let (verts, tris) = crate::mesh::weld(&verts, f);
+                return mesh_parts(verts, tris, collision, "inline mesh")
+                    .map_err(|m| SceneError::new(format!("{field}.vertices"), m));
+            }
+            let Some(file) = file else {
+                return Err(SceneError::new(
+                    format!("{field}.file"),
+                    "a mesh needs `file`, or `vertices` and `faces`",
+                ));
+            };
             let path = base_dir.join(file);
             let key = (path.clone(), format!("{scale:?}{collision:?}"));
             if let Some(p) = cache.meshes.get(&key) {
                 return Ok(p.clone());
             }
-            let parts = mesh_parts(&path, DVec3::from_array(*scale), collision)
+            let parts = read_mesh(&path, scale)
+                .and_then(|(v, t)| mesh_parts(v, t, collision, &path.display().to_string()))
                 .map_err(|m| SceneError::new(format!("{field}.file"), m))?;
             cache.meshes.insert(key, parts.clone());
             Ok(parts)
@@ -300,7 +318,7 @@ pub fn convex_parts(
     }
 }
 
-/// Reads a triangle mesh: vertices (scaled) and triangles.
+/// Reads a triangle mesh file ([`crate::mesh::read_file`]): vertices (scaled) and triangles.
 ///
 /// # Errors
 /// A message saying what is wrong with the file: unreadable, malformed, too few or too many
@@ -308,71 +326,8 @@ pub fn convex_parts(
 /// [`crate::limits::MAX_MESH_TRIANGLES`]), non-finite, or scaled past
 /// [`crate::limits::MAX_COORDINATE`].
 pub fn read_mesh(path: &Path, scale: DVec3) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
-    use crate::limits::{MAX_COORDINATE, MAX_FILE_BYTES, MAX_MESH_TRIANGLES, MAX_MESH_VERTICES};
-    let bytes = std::fs::metadata(path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?
-        .len();
-    if bytes > MAX_FILE_BYTES {
-        return Err(format!(
-            "{}: mesh file is {bytes} bytes; the limit is {MAX_FILE_BYTES} (64 MiB). {SIMPLIFY}",
-            path.display()
-        ));
-    }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .unwrap_or_default();
-    let (verts, tris) = match ext.as_str() {
-        "obj" => {
-            let f = std::fs::File::open(path)
-                .map_err(|e| format!("{}: cannot open: {e}", path.display()))?;
-            // Materials are never read: collision needs none, and an `mtllib` line may name
-            // any file (a device, a huge file) that must not be opened.
-            let (models, _) = tobj::load_obj_buf(
-                &mut std::io::BufReader::new(f),
-                &tobj::GPU_LOAD_OPTIONS,
-                |_| Err(tobj::LoadError::OpenFileFailed),
-            )
-            .map_err(|e| format!("{}: cannot read OBJ: {e}", path.display()))?;
-            let mut verts = Vec::new();
-            let mut tris = Vec::new();
-            for m in models {
-                let base = verts.len() as u32;
-                verts.extend(
-                    m.mesh
-                        .positions
-                        .chunks_exact(3)
-                        .map(|p| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))),
-                );
-                tris.extend(
-                    m.mesh
-                        .indices
-                        .chunks_exact(3)
-                        .map(|t| [base + t[0], base + t[1], base + t[2]]),
-                );
-            }
-            (verts, tris)
-        }
-        "stl" => {
-            let mut f = std::fs::File::open(path)
-                .map_err(|e| format!("{}: cannot open: {e}", path.display()))?;
-            let mesh = stl_io::read_stl(&mut f)
-                .map_err(|e| format!("{}: cannot read STL: {e}", path.display()))?;
-            let verts = mesh
-                .vertices
-                .iter()
-                .map(|v| DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
-                .collect();
-            let tris = mesh
-                .faces
-                .iter()
-                .map(|t| t.vertices.map(|i| i as u32))
-                .collect();
-            (verts, tris)
-        }
-        other => return Err(format!("unsupported mesh type {other:?}")),
-    };
+    use crate::limits::{MAX_COORDINATE, MAX_MESH_TRIANGLES, MAX_MESH_VERTICES};
+    let (verts, tris) = crate::mesh::read_file(path)?;
     if verts.len() < 4 || tris.is_empty() {
         return Err(format!(
             "{}: mesh has {} vertices and {} triangles; a solid needs at least 4 and 1",
@@ -412,16 +367,18 @@ pub fn read_mesh(path: &Path, scale: DVec3) -> Result<(Vec<DVec3>, Vec<[u32; 3]>
 }
 
 /// How to make a mesh small enough: collision needs far fewer triangles than rendering.
-const SIMPLIFY: &str = "Simplify it for collision first (trimesh: \
+pub(crate) const SIMPLIFY: &str = "Simplify it for collision first (trimesh: \
     `mesh.simplify_quadric_decimation(face_count=20000)`; Blender: Decimate; MeshLab: \
     Quadric Edge Collapse), or give its convex parts as a `compound`";
 
+/// The convex parts of a triangle mesh (already scaled): one hull, or VHACD's parts.
+/// `what` names the mesh in errors (its path, or "inline mesh").
 fn mesh_parts(
-    path: &Path,
-    scale: DVec3,
+    verts: Vec<DVec3>,
+    tris: Vec<[u32; 3]>,
     collision: &MeshCollision,
+    what: &str,
 ) -> Result<Vec<ConvexPart>, String> {
-    let (verts, tris) = read_mesh(path, scale)?;
     let hulls: Vec<Vec<DVec3>> = match collision {
         MeshCollision::ConvexHull => vec![verts],
         MeshCollision::Decompose {
@@ -443,9 +400,8 @@ fn mesh_parts(
             })
             .map_err(|_| {
                 format!(
-                    "{}: convex decomposition failed inside parry's VHACD; try another \
-                     `resolution` or `concavity`",
-                    path.display()
+                    "{what}: convex decomposition failed inside parry's VHACD; try another \
+                     `resolution` or `concavity`"
                 )
             })?;
             hulls
@@ -474,8 +430,7 @@ fn mesh_parts(
     }
     if parts.is_empty() {
         return Err(format!(
-            "{}: mesh is degenerate (flat or empty); no convex part could be built",
-            path.display()
+            "{what}: mesh is degenerate (flat or empty); no convex part could be built"
         ));
     }
     Ok(parts)
@@ -575,7 +530,9 @@ fn urdf_parts(
                     // Absolute, so that it reads the same from the URDF's folder below.
                     let full = std::fs::canonicalize(&found).unwrap_or(found);
                     Geometry::Mesh {
-                        file: full,
+                        file: Some(full),
+                        vertices: None,
+                        faces: None,
                         scale: scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]),
                         collision: MeshCollision::ConvexHull,
                     }

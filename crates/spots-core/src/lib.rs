@@ -22,6 +22,7 @@ pub mod json;
 pub mod limits;
 pub mod load;
 pub mod math;
+pub mod mesh;
 pub mod outline;
 pub mod output;
 pub mod physics;

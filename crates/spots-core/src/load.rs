@@ -355,13 +355,44 @@ pub(crate) fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Resul
         }
         Geometry::Mesh {
             file,
+            vertices,
+            faces,
             scale,
             collision,
         } => {
-            existing_file(base_dir, file, &format!("{f}.file"), &["obj", "stl"])?;
             for (k, s) in scale.iter().enumerate() {
                 let (lo, hi) = limits::MESH_SCALE_RANGE;
                 in_range(*s, lo, hi, &format!("{f}.scale[{k}]"), "a mesh scale")?;
+            }
+            match (file, vertices, faces) {
+                (Some(file), None, None) => {
+                    existing_file(base_dir, file, &format!("{f}.file"), &crate::mesh::EXTENSIONS)?;
+                }
+                (None, Some(v), Some(t)) => inline_mesh(v, t, scale, f)?,
+                (Some(_), _, _) => {
+                    return Err(SceneError::new(
+                        format!("{f}.file"),
+                        "give `file`, or `vertices` and `faces`, not both",
+                    ));
+                }
+                (None, Some(_), None) => {
+                    return Err(SceneError::new(
+                        format!("{f}.faces"),
+                        "an inline mesh needs `faces` with its `vertices`",
+                    ));
+                }
+                (None, None, Some(_)) => {
+                    return Err(SceneError::new(
+                        format!("{f}.vertices"),
+                        "an inline mesh needs `vertices` with its `faces`",
+                    ));
+                }
+                (None, None, None) => {
+                    return Err(SceneError::new(
+                        format!("{f}.file"),
+                        "a mesh needs `file`, or `vertices` and `faces`",
+                    ));
+                }
             }
             if let MeshCollision::Decompose {
                 resolution,
@@ -457,6 +488,69 @@ pub(crate) fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Resul
             return Err(SceneError::new(
                 f,
                 "`mjcf_body` geometry is only for `target.geometry` (with an `mjcf` environment)",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks an inline mesh: at least 4 and at most [`limits::MAX_MESH_VERTICES`] vertices,
+/// finite and within [`limits::MAX_COORDINATE`] (also scaled); at least 4 and at most
+/// [`limits::MAX_MESH_TRIANGLES`] faces, each of three different indices into `vertices`.
+/// (Whether the mesh spans a volume is checked when its hull is built.)
+fn inline_mesh(
+    verts: &[[f64; 3]],
+    faces: &[[u32; 3]],
+    scale: &[f64; 3],
+    f: &str,
+) -> Result<(), SceneError> {
+    let (nv, nf) = (verts.len(), faces.len());
+    if !(4..=limits::MAX_MESH_VERTICES).contains(&nv) {
+        return Err(SceneError::new(
+            format!("{f}.vertices"),
+            format!(
+                "{nv} vertices; a mesh needs at least 4 and at most {} (MAX_MESH_VERTICES)",
+                limits::MAX_MESH_VERTICES
+            ),
+        ));
+    }
+    if !(4..=limits::MAX_MESH_TRIANGLES).contains(&nf) {
+        return Err(SceneError::new(
+            format!("{f}.faces"),
+            format!(
+                "{nf} faces; a closed mesh needs at least 4 and at most {} (MAX_MESH_TRIANGLES)",
+                limits::MAX_MESH_TRIANGLES
+            ),
+        ));
+    }
+    let m = limits::MAX_COORDINATE;
+    for (i, v) in verts.iter().enumerate() {
+        let ok = v
+            .iter()
+            .zip(scale)
+            .all(|(x, s)| x.is_finite() && x.abs() <= m && (x * s).abs() <= m);
+        if !ok {
+            coordinates(v, &format!("{f}.vertices[{i}]"))?;
+            return Err(SceneError::new(
+                format!("{f}.vertices[{i}]"),
+                format!("scaled by `scale` it reaches past {m} m from the origin"),
+            ));
+        }
+    }
+    for (k, t) in faces.iter().enumerate() {
+        if let Some(c) = t.iter().position(|&i| i as usize >= nv) {
+            return Err(SceneError::new(
+                format!("{f}.faces[{k}][{c}]"),
+                format!(
+                    "index {} is past the last vertex ({} vertices, indices from 0)",
+                    t[c], nv
+                ),
+            ));
+        }
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            return Err(SceneError::new(
+                format!("{f}.faces[{k}]"),
+                format!("{t:?} repeats a vertex; a triangle needs three different ones"),
             ));
         }
     }

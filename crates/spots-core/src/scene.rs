@@ -129,10 +129,19 @@ pub enum Geometry {
         /// Length of the cylindrical part along z in metres (the caps add `2 * radius`).
         length: f64,
     },
-    /// A triangle mesh from an OBJ or STL file.
+    /// A triangle mesh: from a file (`file`), or inline (`vertices` and `faces`). Give one
+    /// or the other.
     Mesh {
-        /// Path to an `.obj` or `.stl` file, relative to the scene file.
-        file: PathBuf,
+        /// Path to a mesh file, relative to the scene file: `.obj`, `.stl`, `.dae` (COLLADA),
+        /// `.ply`, `.gltf` or `.glb`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        file: Option<PathBuf>,
+        /// Inline vertices `[x, y, z]` in metres (before `scale`), in place of `file`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        vertices: Option<Vec<[f64; 3]>>,
+        /// Inline triangles `[i, j, k]`: indices into `vertices` (from 0), with `vertices`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        faces: Option<Vec<[u32; 3]>>,
         /// Per-axis scale applied to the vertices (e.g. `[0.001, 0.001, 0.001]` for millimetres).
         #[serde(default = "unit_scale")]
         scale: [f64; 3],

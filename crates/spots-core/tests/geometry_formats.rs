@@ -44,14 +44,18 @@ fn obj_hull_and_vhacd_decomposition() {
     write_u_obj(d.path());
     let mut cache = MeshCache::default();
     let hull = Geometry::Mesh {
-        file: "u.obj".into(),
+        file: Some("u.obj".into()),
+        vertices: None,
+        faces: None,
         scale: [1.0; 3],
         collision: MeshCollision::ConvexHull,
     };
     let parts = convex_parts(&hull, "g", d.path(), &mut cache).expect("hull");
     assert_eq!(parts.len(), 1);
     let dec = Geometry::Mesh {
-        file: "u.obj".into(),
+        file: Some("u.obj".into()),
+        vertices: None,
+        faces: None,
         scale: [2.0, 2.0, 2.0],
         collision: MeshCollision::Decompose {
             resolution: 64,
@@ -87,7 +91,9 @@ fn stl_is_read() {
         endsolid t\n";
     std::fs::write(d.path().join("t.stl"), stl).expect("write");
     let g = Geometry::Mesh {
-        file: "t.stl".into(),
+        file: Some("t.stl".into()),
+        vertices: None,
+        faces: None,
         scale: [0.1; 3],
         collision: MeshCollision::ConvexHull,
     };
