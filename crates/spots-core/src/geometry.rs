@@ -258,8 +258,7 @@ pub fn convex_parts(
             let scale = DVec3::from_array(*scale);
             if let (Some(v), Some(f)) = (vertices, faces) {
                 // Inline: checked by `load::validate_geometry`; nothing to cache.
-                let verts: Vec<DVec3> =
-                    v.iter().map(|p| DVec3::from_array(*p) * scale).collect();
+                let verts: Vec<DVec3> = v.iter().map(|p| DVec3::from_array(*p) * scale).collect();
                 let (verts, tris) = crate::mesh::weld(&verts, f);
                 return mesh_parts(verts, tris, collision, "inline mesh")
                     .map_err(|m| SceneError::new(format!("{field}.vertices"), m));

@@ -29,6 +29,7 @@ pub mod physics;
 pub mod pipeline;
 pub mod prepare;
 pub mod reasoning;
+pub mod resting;
 pub mod rewards;
 pub mod rollout;
 pub mod scene;

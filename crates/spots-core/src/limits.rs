@@ -53,10 +53,12 @@ pub const MAX_KICK: (f64, f64) = (100.0, 1_000.0);
 pub const MAX_SAMPLES: usize = 10_000;
 /// Most MuJoCo solver, line-search and no-slip iterations per step.
 pub const MAX_SOLVER_ITERATIONS: u32 = 10_000;
-/// Most vertices of one mesh file.
+/// Most vertices of one mesh (a file, or inline `vertices`).
 pub const MAX_MESH_VERTICES: usize = 200_000;
-/// Most triangles of one mesh file.
+/// Most triangles of one mesh (a file, or inline `faces`).
 pub const MAX_MESH_TRIANGLES: usize = 400_000;
+/// Most resting orientations `orientations: "stable"` keeps (`target.stable.max`).
+pub const MAX_STABLE_ORIENTATIONS: usize = 64;
 /// Largest VHACD voxel resolution and part count of a decomposition.
 pub const MAX_VHACD: (u32, u32) = (512, 1_024);
 /// Most `package_dirs` of one URDF geometry, and most entries read from each of

@@ -7,7 +7,7 @@ use crate::error::SceneError;
 use crate::limits::{self, count, in_range};
 use crate::scene::{
     CandidateSpec, Criterion, FORMAT_VERSION, Geometry, GridSpec, MeshCollision, Object,
-    OrientationSpec, Params, PoseSpec, Scene, Target,
+    OrientationRule, OrientationSpec, Orientations, Params, PoseSpec, Scene, Target,
 };
 
 /// A scene with the directory its relative paths resolve against.
@@ -245,14 +245,55 @@ fn validate_target(t: &Target, base_dir: &Path) -> Result<(), SceneError> {
     validate_physical(t.mass, t.density, t.friction, t.restitution, "target")?;
     name(&t.name, "target.name")?;
     attribute_names(&t.attributes, "target.attributes")?;
-    if t.orientations.is_empty() {
-        return Err(SceneError::new(
-            "target.orientations",
-            "needs at least one orientation",
-        ));
-    }
-    for (i, o) in t.orientations.iter().enumerate() {
-        validate_orientation(o, &format!("target.orientations[{i}]"))?;
+    match &t.orientations {
+        Orientations::List(list) => {
+            if list.is_empty() {
+                return Err(SceneError::new(
+                    "target.orientations",
+                    "needs at least one orientation",
+                ));
+            }
+            for (i, o) in list.iter().enumerate() {
+                validate_orientation(o, &format!("target.orientations[{i}]"))?;
+            }
+            if t.stable.is_some() {
+                return Err(SceneError::new(
+                    "target.stable",
+                    "applies to `orientations: \"stable\"` only",
+                ));
+            }
+        }
+        Orientations::Computed(OrientationRule::Stable) => {
+            if matches!(
+                t.geometry,
+                Geometry::Sphere { .. } | Geometry::MjcfBody { .. }
+            ) {
+                return Err(SceneError::new(
+                    "target.orientations",
+                    "`\"stable\"` needs a target with faces to rest on (a mesh, box, cylinder, \
+                     capsule, compound or URDF); list the orientations instead",
+                ));
+            }
+            if let Some(p) = &t.stable {
+                let m = limits::MAX_STABLE_ORIENTATIONS;
+                if !(1..=m).contains(&p.max) {
+                    return Err(SceneError::new(
+                        "target.stable.max",
+                        format!(
+                            "must be in [1, {m}] (MAX_STABLE_ORIENTATIONS), got {}",
+                            p.max
+                        ),
+                    ));
+                }
+                finite(p.min_probability, "target.stable.min_probability")?;
+                if !(0.0..1.0).contains(&p.min_probability) {
+                    return Err(SceneError::new(
+                        "target.stable.min_probability",
+                        format!("must be in [0, 1), got {}", p.min_probability),
+                    ));
+                }
+            }
+        }
     }
     if let Some(crate::scene::Symmetry::Axial { axis }) = &t.symmetry {
         let n = axis.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -366,7 +407,12 @@ pub(crate) fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Resul
             }
             match (file, vertices, faces) {
                 (Some(file), None, None) => {
-                    existing_file(base_dir, file, &format!("{f}.file"), &crate::mesh::EXTENSIONS)?;
+                    existing_file(
+                        base_dir,
+                        file,
+                        &format!("{f}.file"),
+                        &crate::mesh::EXTENSIONS,
+                    )?;
                 }
                 (None, Some(v), Some(t)) => inline_mesh(v, t, scale, f)?,
                 (Some(_), _, _) => {
@@ -668,7 +714,11 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
         .or_else(|| c.grid.as_ref().map(GridSpec::point_count));
     if let Some(points) = points {
         let (o, y) = (
-            scene.target.orientations.len(),
+            match &scene.target.orientations {
+                Orientations::List(l) => l.len(),
+                // Known once the geometry is built (counted again then).
+                Orientations::Computed(_) => 1,
+            },
             c.yaw_deg.as_ref().map_or(1, Vec::len),
         );
         count(

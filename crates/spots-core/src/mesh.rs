@@ -71,7 +71,8 @@ pub fn read_file(path: &Path) -> Result<Triangles, String> {
 /// A file's bytes, refused past [`MAX_FILE_BYTES`].
 fn read_bounded(path: &Path) -> Result<Vec<u8>, String> {
     use std::io::Read;
-    let f = std::fs::File::open(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let f =
+        std::fs::File::open(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     let mut bytes = Vec::new();
     f.take(MAX_FILE_BYTES + 1)
         .read_to_end(&mut bytes)
@@ -172,10 +173,7 @@ fn read_ply(bytes: &[u8]) -> Result<Soup, String> {
             _ => return None,
         })
     };
-    let vertices = ply
-        .payload
-        .get("vertex")
-        .ok_or("no `vertex` element")?;
+    let vertices = ply.payload.get("vertex").ok_or("no `vertex` element")?;
     let mut points = Vec::with_capacity(vertices.len());
     for (k, v) in vertices.iter().enumerate() {
         let mut p = [0.0f32; 3];
@@ -205,7 +203,11 @@ fn read_ply(bytes: &[u8]) -> Result<Soup, String> {
             Property::ListUShort(v) => v.iter().map(|&i| i64::from(i)).collect(),
             Property::ListInt(v) => v.iter().map(|&i| i64::from(i)).collect(),
             Property::ListUInt(v) => v.iter().map(|&i| i64::from(i)).collect(),
-            _ => return Err(format!("face {k}: `vertex_indices` is not a list of integers")),
+            _ => {
+                return Err(format!(
+                    "face {k}: `vertex_indices` is not a list of integers"
+                ));
+            }
         };
         if idx.iter().any(|&i| i < 0 || i as usize >= n) {
             return Err(format!(
@@ -244,9 +246,7 @@ fn read_gltf(path: &Path, bytes: &[u8]) -> Result<Soup, String> {
                 } else {
                     let rel = Path::new(uri);
                     if uri.contains(':')
-                        || rel
-                            .components()
-                            .any(|c| !matches!(c, Component::Normal(_)))
+                        || rel.components().any(|c| !matches!(c, Component::Normal(_)))
                     {
                         return Err(format!(
                             "buffer {uri:?}: only a relative path beside the file (no `..`) or \
@@ -290,7 +290,10 @@ fn read_gltf(path: &Path, bytes: &[u8]) -> Result<Soup, String> {
         }
         Ok(())
     };
-    let scene = g.document.default_scene().or_else(|| g.document.scenes().next());
+    let scene = g
+        .document
+        .default_scene()
+        .or_else(|| g.document.scenes().next());
     match scene {
         Some(s) => {
             // Depth-first from the roots; a glTF node graph is a forest, and depth is bounded

@@ -16,9 +16,12 @@ use crate::geometry::{
     rotation_from, to_ppose,
 };
 use crate::load::SceneSource;
-use crate::math::{DQuat, Pose};
+use crate::math::{DQuat, DVec3, Pose};
 use crate::physics::PhysicsBackend;
-use crate::scene::{DEFAULT_FRICTION, DEFAULT_RESTITUTION, Geometry, Params, Symmetry};
+use crate::scene::{
+    DEFAULT_FRICTION, DEFAULT_RESTITUTION, Geometry, OrientationRule, Orientations, Params,
+    Symmetry,
+};
 
 /// A rigid body made of convex parts.
 #[derive(Clone, Debug)]
@@ -214,17 +217,21 @@ impl PreparedScene {
                 }
             }
         };
-        let orientations = t
-            .orientations
-            .iter()
-            .enumerate()
-            .map(|(i, o)| {
-                (
-                    o.name.clone().unwrap_or_else(|| format!("orientation{i}")),
-                    rotation_from(o.quaternion, o.rpy_deg),
-                )
-            })
-            .collect();
+        let orientations = match &t.orientations {
+            Orientations::List(list) => list
+                .iter()
+                .enumerate()
+                .map(|(i, o)| {
+                    (
+                        o.name.clone().unwrap_or_else(|| format!("orientation{i}")),
+                        rotation_from(o.quaternion, o.rpy_deg),
+                    )
+                })
+                .collect(),
+            Orientations::Computed(OrientationRule::Stable) => {
+                stable_orientations(&target, t.stable.unwrap_or_default())?
+            }
+        };
 
         let mut static_parts = Vec::new();
         let mut static_owner = Vec::new();
@@ -305,4 +312,43 @@ pub fn penetrates(p1: &PPose, s1: &SharedShape, p2: &PPose, s2: &SharedShape) ->
             .map(|i| i.intersecting)
             .unwrap_or(true),
     }
+}
+
+/// The target's resting orientations ([`crate::resting`]) from its convex parts and centre of
+/// mass (as simulated): the `max` most probable of probability at least `min_probability`,
+/// named `stable_K (p=P)` from the most probable (`K` = 0) down.
+///
+/// # Errors
+/// A hull that cannot be built, or no resting face as probable as `min_probability`
+/// (field `target.orientations`).
+fn stable_orientations(
+    target: &Body,
+    p: crate::scene::StableParams,
+) -> Result<Vec<(String, DQuat)>, SceneError> {
+    let points: Vec<DVec3> = target
+        .parts
+        .iter()
+        .flat_map(|c| c.sample_points())
+        .collect();
+    let faces = crate::resting::resting_faces(&points, target.mass.com)
+        .map_err(|m| SceneError::new("target.orientations", m))?;
+    let kept: Vec<(String, DQuat)> = faces
+        .iter()
+        .filter(|f| f.probability >= p.min_probability)
+        .take(p.max)
+        .enumerate()
+        .map(|(k, f)| (format!("stable_{k} (p={:.3})", f.probability), f.rotation))
+        .collect();
+    if kept.is_empty() {
+        return Err(SceneError::new(
+            "target.orientations",
+            format!(
+                "no resting face is as probable as target.stable.min_probability = {} (the \
+                 most probable has p = {:.4}); lower it, or list the orientations",
+                p.min_probability,
+                faces.first().map_or(0.0, |f| f.probability)
+            ),
+        ));
+    }
+    Ok(kept)
 }

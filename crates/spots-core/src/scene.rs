@@ -329,13 +329,102 @@ pub struct Target {
     /// Restitution (bounciness) in [0, 1] (default 0.0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restitution: Option<f64>,
-    /// Allowed orientations of the target (at least one), e.g. a plate upright.
-    pub orientations: Vec<OrientationSpec>,
+    /// Allowed orientations of the target: a list (at least one), e.g. a plate upright, or
+    /// `"stable"`: the faces of its convex hull it can rest on, most probable first
+    /// (see [`StableParams`]).
+    pub orientations: Orientations,
+    /// For `orientations: "stable"`: how many resting orientations to keep. Absent: the
+    /// defaults of [`StableParams`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stable: Option<StableParams>,
     /// Rotations of the target that do not count as tilt (see [`Symmetry`]). Absent: taken
     /// from the geometry: a sphere is `spherical`; a cylinder or capsule is `axial` about its
     /// local z axis; anything else (meshes, compounds, URDF and MJCF bodies) is `none`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub symmetry: Option<Symmetry>,
+}
+
+/// The target's allowed orientations: listed, or computed from its geometry.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum Orientations {
+    /// The orientations, listed (at least one).
+    List(Vec<OrientationSpec>),
+    /// Computed from the geometry: `"stable"`.
+    Computed(OrientationRule),
+}
+
+/// Orientations computed from the target's geometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum OrientationRule {
+    /// The target's resting orientations on a horizontal plane: the faces of its convex hull
+    /// (coplanar facets merged) onto which its centre of mass projects, each with the
+    /// probability that a target dropped in a uniformly random orientation rolls
+    /// quasi-statically onto it, as trimesh's `compute_stable_poses` estimates it (here
+    /// exactly, from the solid angle each hull face subtends at the centre of mass).
+    Stable,
+}
+
+impl<'de> Deserialize<'de> for Orientations {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Orientations;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(r#"a list of orientations or "stable""#)
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Orientations, E> {
+                match v {
+                    "stable" => Ok(Orientations::Computed(OrientationRule::Stable)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)),
+                }
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                a: A,
+            ) -> Result<Orientations, A::Error> {
+                Vec::<OrientationSpec>::deserialize(serde::de::value::SeqAccessDeserializer::new(a))
+                    .map(Orientations::List)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// How many resting orientations `orientations: "stable"` keeps: the `max` most probable,
+/// each of probability at least `min_probability`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StableParams {
+    /// At most this many, most probable first (default 6; 1 to 64).
+    #[serde(default = "default_stable_max")]
+    pub max: usize,
+    /// Only faces at least this probable (default 0.02; in [0, 1)).
+    #[serde(default = "default_stable_min_probability")]
+    pub min_probability: f64,
+}
+
+/// Default [`StableParams::max`].
+pub const DEFAULT_STABLE_MAX: usize = 6;
+/// Default [`StableParams::min_probability`].
+pub const DEFAULT_STABLE_MIN_PROBABILITY: f64 = 0.02;
+
+fn default_stable_max() -> usize {
+    DEFAULT_STABLE_MAX
+}
+
+fn default_stable_min_probability() -> f64 {
+    DEFAULT_STABLE_MIN_PROBABILITY
+}
+
+impl Default for StableParams {
+    fn default() -> Self {
+        StableParams {
+            max: DEFAULT_STABLE_MAX,
+            min_probability: DEFAULT_STABLE_MIN_PROBABILITY,
+        }
+    }
 }
 
 /// Rotations of the target that leave its geometry unchanged, so they do not count as tilt

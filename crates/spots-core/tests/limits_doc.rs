@@ -62,6 +62,7 @@ fn the_limits_table_matches_the_code() {
     );
     has("MAX_MESH_VERTICES", &[n(l::MAX_MESH_VERTICES)]);
     has("MAX_MESH_TRIANGLES", &[n(l::MAX_MESH_TRIANGLES)]);
+    has("MAX_STABLE_ORIENTATIONS", &[n(l::MAX_STABLE_ORIENTATIONS)]);
     has(
         "MAX_VHACD",
         &[l::MAX_VHACD.0.to_string(), l::MAX_VHACD.1.to_string()],

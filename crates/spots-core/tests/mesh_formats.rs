@@ -225,7 +225,10 @@ fn every_format_reads() {
     std::fs::write(dir.join("e.dae"), dae_text([10.0, 20.0, 4.0], 0.01)).expect("dae");
     let (pts, lo, hi) = hull(&file_mesh(Path::new("e.dae")), dir);
     assert_eq!(pts.len(), 8);
-    assert!(close(lo, [-0.05, -0.1, -0.02]) && close(hi, [0.05, 0.1, 0.02]), "{lo} {hi}");
+    assert!(
+        close(lo, [-0.05, -0.1, -0.02]) && close(hi, [0.05, 0.1, 0.02]),
+        "{lo} {hi}"
+    );
 
     // A glTF buffer outside the file's folder is not read.
     let (json, _) = gltf_parts(Some("../c.bin".into()));
@@ -238,10 +241,18 @@ fn every_format_reads() {
     )
     .expect_err("outside");
     assert_eq!(e.field, "objects[3].geometry.file");
-    assert!(e.message.contains("f.gltf") && e.message.contains("no `..`"), "{}", e.message);
+    assert!(
+        e.message.contains("f.gltf") && e.message.contains("no `..`"),
+        "{}",
+        e.message
+    );
 
     // A malformed file names itself and its format.
-    std::fs::write(dir.join("g.ply"), "ply\nformat ascii 1.0\nelement vertex 1\n").expect("ply");
+    std::fs::write(
+        dir.join("g.ply"),
+        "ply\nformat ascii 1.0\nelement vertex 1\n",
+    )
+    .expect("ply");
     let e = convex_parts(
         &file_mesh(Path::new("g.ply")),
         "target.geometry",
@@ -250,7 +261,11 @@ fn every_format_reads() {
     )
     .expect_err("malformed");
     assert_eq!(e.field, "target.geometry.file");
-    assert!(e.message.contains("g.ply: cannot read PLY"), "{}", e.message);
+    assert!(
+        e.message.contains("g.ply: cannot read PLY"),
+        "{}",
+        e.message
+    );
 }
 
 /// What the earlier reader (tobj with one index, triangulated; materials never read) gave.
@@ -313,7 +328,10 @@ fn shipped_meshes_read_exactly_as_before() {
         s += " facet normal 0 0 0\n  outer loop\n";
         for i in f {
             let x = v[*i as usize];
-            s += &format!("   vertex {} {} {}\n", x[0] as f32, x[1] as f32, x[2] as f32);
+            s += &format!(
+                "   vertex {} {} {}\n",
+                x[0] as f32, x[1] as f32, x[2] as f32
+            );
         }
         s += "  endloop\n endfacet\n";
     }
@@ -327,7 +345,11 @@ fn shipped_meshes_read_exactly_as_before() {
         .iter()
         .map(|v| DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
         .collect();
-    let old_t: Vec<[u32; 3]> = old.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect();
+    let old_t: Vec<[u32; 3]> = old
+        .faces
+        .iter()
+        .map(|f| f.vertices.map(|i| i as u32))
+        .collect();
     assert_eq!(new, (old_v, old_t));
 }
 
@@ -337,10 +359,17 @@ fn a_urdf_with_a_collada_mesh_loads() {
     let pkg = d.path().join("shelf_description");
     std::fs::create_dir_all(pkg.join("meshes")).expect("mkdir");
     std::fs::create_dir_all(pkg.join("urdf")).expect("mkdir");
-    std::fs::write(pkg.join("package.xml"), "<package><name>shelf_description</name></package>")
-        .expect("xml");
+    std::fs::write(
+        pkg.join("package.xml"),
+        "<package><name>shelf_description</name></package>",
+    )
+    .expect("xml");
     // Millimetres in the file, scaled by the URDF.
-    std::fs::write(pkg.join("meshes/board.dae"), dae_text([400.0, 300.0, 20.0], 1.0)).expect("dae");
+    std::fs::write(
+        pkg.join("meshes/board.dae"),
+        dae_text([400.0, 300.0, 20.0], 1.0),
+    )
+    .expect("dae");
     std::fs::write(
         pkg.join("urdf/shelf.urdf"),
         r#"<robot name="shelf"><link name="board"><collision><origin xyz="0 0 0.5"/>
@@ -358,7 +387,10 @@ fn a_urdf_with_a_collada_mesh_loads() {
     let pts = parts[0].sample_points();
     let lo = pts.iter().fold(DVec3::INFINITY, |a, p| a.min(*p));
     let hi = pts.iter().fold(DVec3::NEG_INFINITY, |a, p| a.max(*p));
-    assert!(close(lo, [-0.2, -0.15, 0.49]) && close(hi, [0.2, 0.15, 0.51]), "{lo} {hi}");
+    assert!(
+        close(lo, [-0.2, -0.15, 0.49]) && close(hi, [0.2, 0.15, 0.51]),
+        "{lo} {hi}"
+    );
 }
 
 /// Loads a scene whose target is `geometry` (JSON) and returns the error's field and message.

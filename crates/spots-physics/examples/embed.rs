@@ -4,7 +4,8 @@
 //! `cargo run -p spots-physics --example embed`
 
 use spots_core::scene::{
-    CandidateSpec, Geometry, GridSpec, Object, OrientationSpec, Params, PoseSpec, Scene, Target,
+    CandidateSpec, Geometry, GridSpec, Object, OrientationSpec, Orientations, Params, PoseSpec,
+    Scene, Target,
 };
 use spots_core::{SpotsError, VerifyOptions};
 use spots_physics::RapierBackend;
@@ -41,11 +42,12 @@ fn main() -> Result<(), SpotsError> {
         density: None,
         friction: None,
         restitution: None,
-        orientations: vec![OrientationSpec {
+        orientations: Orientations::List(vec![OrientationSpec {
             name: Some("upright".into()),
             quaternion: Some([1.0, 0.0, 0.0, 0.0]),
             rpy_deg: None,
-        }],
+        }]),
+        stable: None,
         // Absent: a cylinder spins freely about its axis (see `Symmetry`).
         symmetry: None,
     };
