@@ -14,12 +14,13 @@ import os
 import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _spots
+from .meshes import MeshLike, Open3DMeshLike, geometry_dict
 from .transforms import pose_from_matrix
 
 __all__ = ["Pose", "Scene"]
@@ -134,7 +135,7 @@ class Scene:
     def add_object(
         self,
         name: str,
-        geometry: Mapping[str, Any],
+        geometry: Mapping[str, Any] | MeshLike | Open3DMeshLike,
         *,
         pose: Pose | None = None,
         label: str = "",
@@ -150,7 +151,9 @@ class Scene:
         """Adds an environment object (fixed furniture by default, or ``fixed=False`` loose).
 
         ``receptacle=True`` lets the reasoner choose it; ``regions`` are named boxes of it
-        that are receptacles of their own (a shelf's tiers).
+        that are receptacles of their own (a shelf's tiers). ``geometry`` is a scene-format
+        dict, or a ``trimesh.Trimesh`` or ``open3d.geometry.TriangleMesh`` (an inline mesh,
+        see :mod:`spots.meshes`).
         """
         obj: dict[str, Any] = {
             "name": name,
@@ -158,7 +161,7 @@ class Scene:
             "attributes": dict(attributes or {}),
             "pose": pose_dict(pose),
             "fixed": fixed,
-            "geometry": _plain(geometry),
+            "geometry": geometry_dict(geometry, f"objects[{len(self.objects)}].geometry"),
         }
         if receptacle:
             obj["receptacle"] = True
@@ -172,9 +175,10 @@ class Scene:
 
     def set_target(
         self,
-        geometry: Mapping[str, Any],
+        geometry: Mapping[str, Any] | MeshLike | Open3DMeshLike,
         *,
-        orientations: Sequence[Mapping[str, Any]],
+        orientations: Sequence[Mapping[str, Any]] | Literal["stable"],
+        stable: Mapping[str, Any] | None = None,
         name: str = "target",
         label: str = "",
         attributes: Mapping[str, str] | None = None,
@@ -184,14 +188,23 @@ class Scene:
         restitution: float | None = None,
     ) -> Scene:
         """Sets the object to place, with its allowed orientations (at least one), each
-        ``{"name": ..., "quaternion": [w, x, y, z]}`` or ``{"name": ..., "rpy_deg": [...]}``."""
+        ``{"name": ..., "quaternion": [w, x, y, z]}`` or ``{"name": ..., "rpy_deg": [...]}``,
+        or ``"stable"``: the faces of its convex hull it rests on, most probable first
+        (``stable={"max": 6, "min_probability": 0.02}`` by default; docs/scene-format.md).
+        ``geometry`` is as for :meth:`add_object` (a trimesh or Open3D mesh too)."""
         tgt: dict[str, Any] = {
             "name": name,
             "label": label,
             "attributes": dict(attributes or {}),
-            "geometry": _plain(geometry),
-            "orientations": [_plain(o) for o in orientations],
+            "geometry": geometry_dict(geometry, "target.geometry"),
+            "orientations": (
+                orientations
+                if isinstance(orientations, str)
+                else [_plain(o) for o in orientations]
+            ),
         }
+        if stable is not None:
+            tgt["stable"] = _plain(stable)
         for key, val in zip(_PHYSICAL, (mass, density, friction, restitution), strict=True):
             if val is not None:
                 tgt[key] = float(val)
