@@ -40,6 +40,10 @@ TEST_DEPS=(
     "mypy==2.4.1"
     "ruff==0.17.5"
     "pupil-apriltags==1.0.4.post11"
+    # Meshes from trimesh objects (spots.meshes) and its tests. Open3D is duck-typed and
+    # tested through a stand-in: its wheel needs libusb-1.0 from the system and some 60
+    # packages (dash, flask, ipython, ...).
+    "trimesh==5.2.0"
     # spots.ray and its tests (a local two-node cluster on 127.0.0.1).
     "ray==2.60.0"
 )

@@ -22,7 +22,8 @@ const MAX_DEPTH: usize = 128;
 /// The keys whose values name an enum variant in the scene and query formats.
 const TAG_KEYS: [&str; 2] = ["type", "method"];
 /// Keys whose values are objects in the scene and query formats (never arrays).
-pub const STRUCT_KEYS: [&str; 14] = [
+pub const STRUCT_KEYS: [&str; 15] = [
+    "stable",
     "pose",
     "geometry",
     "target",

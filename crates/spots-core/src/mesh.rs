@@ -45,13 +45,23 @@ pub fn read_file(path: &Path) -> Result<Triangles, String> {
         ));
     }
     let bytes = read_bounded(path)?;
-    let soup = match ext.as_str() {
+    // A reader that panics on a malformed file (a bug in it) makes that file's error, not
+    // a crash, as parry's VHACD does in `geometry`.
+    std::panic::catch_unwind(|| parse(path, &ext, &bytes))
+        .unwrap_or_else(|_| Err(format!("{shown}: the {ext} reader failed on this file")))
+        .map(Soup::weld)
+}
+
+/// The triangles of a file's bytes, by its (lower-case) extension.
+fn parse(path: &Path, ext: &str, bytes: &[u8]) -> Result<Soup, String> {
+    let shown = path.display();
+    Ok(match ext {
         "obj" | "stl" | "dae" => {
             let loader = mesh_loader::Loader::default();
             // The reader is asked only for an OBJ's material files; refusing them leaves
             // the materials empty (mesh-loader ignores the error), which collision needs not.
             let scene = loader
-                .load_from_slice_with_reader(&bytes, path, |_| -> std::io::Result<Vec<u8>> {
+                .load_from_slice_with_reader(bytes, path, |_| -> std::io::Result<Vec<u8>> {
                     Err(std::io::Error::other("material files are not read"))
                 })
                 .map_err(|e| format!("{shown}: cannot read {}: {e}", ext.to_uppercase()))?;
@@ -62,10 +72,9 @@ pub fn read_file(path: &Path) -> Result<Triangles, String> {
             }
             soup
         }
-        "ply" => read_ply(&bytes).map_err(|e| format!("{shown}: cannot read PLY: {e}"))?,
-        _ => read_gltf(path, &bytes).map_err(|e| format!("{shown}: cannot read glTF: {e}"))?,
-    };
-    Ok(soup.weld())
+        "ply" => read_ply(bytes).map_err(|e| format!("{shown}: cannot read PLY: {e}"))?,
+        _ => read_gltf(path, bytes).map_err(|e| format!("{shown}: cannot read glTF: {e}"))?,
+    })
 }
 
 /// A file's bytes, refused past [`MAX_FILE_BYTES`].

@@ -204,4 +204,14 @@ fn stable_parameters_are_bounded_and_a_sphere_is_refused() {
     assert_eq!(f, "target.orientations");
     let (f, m) = stable(b, r#"{"maximum": 3}"#).expect_err("unknown field");
     assert!(f.starts_with("target.stable"), "{f}: {m}");
+    // An array is not read as the fields in order.
+    let (f, m) = stable(b, "[3, 0.1]").expect_err("an array");
+    assert_eq!(f, "target.stable", "{m}");
+    // Only "stable" is a keyword.
+    let text = r#"{"version": 1, "objects": [{"name": "floor", "geometry": {"type": "box", "size": [1, 1, 0.1]}}],
+"target": {"geometry": {"type": "box", "size": [0.1, 0.1, 0.1]}, "orientations": "upright"},
+"candidates": {"points": [[0, 0, 0.05]]}}"#;
+    let e = spots_core::load::parse_scene(text).expect_err("a keyword");
+    assert_eq!(e.field, "target.orientations");
+    assert!(e.message.contains(r#""stable""#), "{}", e.message);
 }

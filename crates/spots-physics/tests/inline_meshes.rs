@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
-use spots_core::pipeline::VerifyRun;
 use spots_core::physics::PhysicsBackend;
+use spots_core::pipeline::VerifyRun;
 use spots_physics::RapierBackend;
 
 /// A box of full size `s` centred on the origin: 8 corners and 12 triangles.
@@ -103,7 +103,12 @@ fn an_inline_mesh_rests_as_its_obj_file_does_in_rapier() {
     assert_eq!(inline.result.tested.len(), file.result.tested.len());
     for (a, b) in inline.result.tested.iter().zip(&file.result.tested) {
         assert_eq!((a.stable, a.start, a.steps), (b.stable, b.start, b.steps));
-        assert!((a.max_drift - b.max_drift).abs() < 1e-4, "{} {}", a.max_drift, b.max_drift);
+        assert!(
+            (a.max_drift - b.max_drift).abs() < 1e-4,
+            "{} {}",
+            a.max_drift,
+            b.max_drift
+        );
     }
 }
 
