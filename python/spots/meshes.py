@@ -17,13 +17,21 @@ indices in range, finite, not flat), naming the field.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from .errors import SceneError
 
-__all__ = ["MeshLike", "Open3DMeshLike", "geometry_dict", "mesh_dict"]
+__all__ = [
+    "MeshLike",
+    "Open3DMeshLike",
+    "StableOrientations",
+    "geometry_dict",
+    "mesh_dict",
+    "stable_orientations",
+]
 
 
 @runtime_checkable
@@ -66,17 +74,13 @@ def _vertices(v: Any, field: str) -> list[list[float]]:
 def _faces(f: Any, field: str) -> list[list[int]]:
     a = np.asarray(f)
     if a.ndim != 2 or a.shape[1] != 3:
-        raise SceneError(
-            f"faces must have shape (M, 3) (triangles), got {a.shape}", field=field
-        )
+        raise SceneError(f"faces must have shape (M, 3) (triangles), got {a.shape}", field=field)
     if a.size and not np.issubdtype(a.dtype, np.integer):
         if not np.issubdtype(a.dtype, np.floating) or not np.all(np.equal(np.mod(a, 1), 0)):
             raise SceneError(f"faces must be integer vertex indices, got {a.dtype}", field=field)
     a = a.astype(np.int64)
     if a.size and a.min() < 0:
-        raise SceneError(
-            f"faces must be vertex indices from 0, got {int(a.min())}", field=field
-        )
+        raise SceneError(f"faces must be vertex indices from 0, got {int(a.min())}", field=field)
     out: list[list[int]] = a.tolist()
     return out
 
@@ -138,3 +142,33 @@ def _part(p: Any, field: str) -> Any:
             for k, v in p.items()
         }
     return _plain(p)
+
+
+@dataclass(frozen=True)
+class StableOrientations:
+    """``orientations=StableOrientations(max=3)`` for :meth:`spots.Scene.set_target`: the
+    target's resting orientations (``"orientations": "stable"``, docs/scene-format.md),
+    the ``max`` most probable (1 to 64), each at least ``min_probability`` (in [0, 1)).
+    ``orientations="stable"`` is this with the defaults."""
+
+    max: int = 6
+    min_probability: float = 0.02
+
+
+def stable_orientations(o: str | StableOrientations) -> dict[str, Any]:
+    """The target fields for ``"stable"`` or a :class:`StableOrientations`.
+
+    Raises:
+        SceneError: a string other than ``"stable"`` (field ``target.orientations``).
+    """
+    if isinstance(o, StableOrientations):
+        return {
+            "orientations": "stable",
+            "stable": {"max": int(o.max), "min_probability": float(o.min_probability)},
+        }
+    if o != "stable":
+        raise SceneError(
+            f'expected a list of orientations or "stable", got {o!r}',
+            field="target.orientations",
+        )
+    return {"orientations": "stable"}

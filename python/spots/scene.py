@@ -20,7 +20,13 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _spots
-from .meshes import MeshLike, Open3DMeshLike, geometry_dict
+from .meshes import (
+    MeshLike,
+    Open3DMeshLike,
+    StableOrientations,
+    geometry_dict,
+    stable_orientations,
+)
 from .transforms import pose_from_matrix
 
 __all__ = ["Pose", "Scene"]
@@ -177,8 +183,7 @@ class Scene:
         self,
         geometry: Mapping[str, Any] | MeshLike | Open3DMeshLike,
         *,
-        orientations: Sequence[Mapping[str, Any]] | Literal["stable"],
-        stable: Mapping[str, Any] | None = None,
+        orientations: Sequence[Mapping[str, Any]] | Literal["stable"] | StableOrientations,
         name: str = "target",
         label: str = "",
         attributes: Mapping[str, str] | None = None,
@@ -189,22 +194,20 @@ class Scene:
     ) -> Scene:
         """Sets the object to place, with its allowed orientations (at least one), each
         ``{"name": ..., "quaternion": [w, x, y, z]}`` or ``{"name": ..., "rpy_deg": [...]}``,
-        or ``"stable"``: the faces of its convex hull it rests on, most probable first
-        (``stable={"max": 6, "min_probability": 0.02}`` by default; docs/scene-format.md).
+        or ``"stable"``: the faces of its convex hull it rests on, most probable first (at
+        most 6, each at least 2 % probable; ``spots.meshes.StableOrientations(max=...,
+        min_probability=...)`` sets those; docs/scene-format.md).
         ``geometry`` is as for :meth:`add_object` (a trimesh or Open3D mesh too)."""
         tgt: dict[str, Any] = {
             "name": name,
             "label": label,
             "attributes": dict(attributes or {}),
             "geometry": geometry_dict(geometry, "target.geometry"),
-            "orientations": (
-                orientations
-                if isinstance(orientations, str)
-                else [_plain(o) for o in orientations]
-            ),
         }
-        if stable is not None:
-            tgt["stable"] = _plain(stable)
+        if isinstance(orientations, str | StableOrientations):
+            tgt.update(stable_orientations(orientations))
+        else:
+            tgt["orientations"] = [_plain(o) for o in orientations]
         for key, val in zip(_PHYSICAL, (mass, density, friction, restitution), strict=True):
             if val is not None:
                 tgt[key] = float(val)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import spots
 import trimesh
-from spots.meshes import geometry_dict
+from spots.meshes import StableOrientations, geometry_dict
 
 
 def table_scene() -> spots.Scene:
@@ -92,9 +92,9 @@ def test_open3d_meshes_and_dicts_of_numpy_arrays_are_inline_meshes() -> None:
         "collision": {"method": "convex_hull"},
     }
     comp = {"type": "compound", "parts": [{"pose": {"position": [0, 0, 0.1]}, "geometry": box}]}
-    s = (
+    s = grid(
         table_scene()
-        .add_object("rack", comp, pose={"position": [0.2, 0, 0.8]})
+        .add_object("rack", comp, pose={"position": [0.2, 0.2, 0.8]})
         .set_target(d, orientations=[{}], mass=0.1)
     )
     s.validate()
@@ -126,8 +126,11 @@ def test_bad_meshes_name_their_field() -> None:
     # An index past the vertices: the core names the face and the corner.
     faces = box.faces.copy()
     faces[3, 1] = 99
-    s = grid(table_scene().set_target({"type": "mesh", "vertices": box.vertices, "faces": faces},
-                                      orientations=[{}]))
+    s = grid(
+        table_scene().set_target(
+            {"type": "mesh", "vertices": box.vertices, "faces": faces}, orientations=[{}]
+        )
+    )
     with pytest.raises(spots.SceneError) as e:
         s.validate()
     assert e.value.field == "target.geometry.faces[3][1]"
@@ -137,7 +140,7 @@ def test_bad_meshes_name_their_field() -> None:
 
 def test_stable_orientations_of_a_trimesh_box() -> None:
     box = trimesh.creation.box(extents=(0.12, 0.08, 0.04))
-    s = grid(table_scene().set_target(box, orientations="stable", stable={"max": 2}, mass=0.2))
+    s = grid(table_scene().set_target(box, orientations=StableOrientations(max=2), mass=0.2))
     r = spots.verify(s, seed=2)
     names = {c["orientation"] for c in r.candidates.records}
     assert names and all(n.startswith("stable_") and "(p=" in n for n in names), names
@@ -146,5 +149,12 @@ def test_stable_orientations_of_a_trimesh_box() -> None:
     assert np.allclose(z, 0.75 + 0.02 + 0.002, atol=1e-3), z
     assert r.tested.stable.all()
     with pytest.raises(spots.SceneError) as e:
-        grid(table_scene().set_target(box, orientations="stable", stable={"max": 0})).validate()
+        grid(table_scene().set_target(box, orientations=StableOrientations(max=0))).validate()
     assert e.value.field == "target.stable.max"
+    # The defaults: all six faces of the box, named by decreasing probability.
+    r = spots.verify(grid(table_scene().set_target(box, orientations="stable")), seed=2)
+    assert {t["orientation"] for t in r.tested.records} == set(range(6))
+    assert all(c["orientation"].startswith("stable_") for c in r.candidates.records)
+    with pytest.raises(spots.SceneError) as e:
+        table_scene().set_target(box, orientations="upright")  # type: ignore[arg-type]
+    assert e.value.field == "target.orientations"
