@@ -62,10 +62,10 @@ fn close(a: DVec3, b: [f64; 3]) -> bool {
 
 fn write_ply_ascii(p: &Path) {
     let (v, _) = cuboid([0.2, 0.1, 0.05], [0.0; 3]);
-    let mut s = format!(
+    let mut s = String::from(
         "ply\nformat ascii 1.0\ncomment a box\nelement vertex 8\nproperty float x\n\
          property float y\nproperty float z\nelement face 6\n\
-         property list uchar int vertex_indices\nend_header\n"
+         property list uchar int vertex_indices\nend_header\n",
     );
     for x in &v {
         s += &format!("{} {} {}\n", x[0], x[1], x[2]);
