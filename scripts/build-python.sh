@@ -53,6 +53,10 @@ TEST_DEPS=(
     # Their types, for mypy --strict on the documented examples.
     "scipy-stubs==1.17.1.5"
     "types-tqdm==4.70.0.20261106"
+    # Meshes from trimesh objects (spots.meshes) and its tests. Open3D is duck-typed and
+    # tested through a stand-in: its wheel needs libusb-1.0 from the system and some 60
+    # packages (dash, flask, ipython, ...).
+    "trimesh==5.2.0"
     # spots.ray and its tests (a local two-node cluster on 127.0.0.1).
     "ray==2.60.0"
 )

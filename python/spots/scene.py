@@ -14,13 +14,20 @@ import os
 import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _spots
 from .errors import SceneError
+from .meshes import (
+    MeshLike,
+    Open3DMeshLike,
+    StableOrientations,
+    geometry_dict,
+    stable_orientations,
+)
 from .poses import Pose, RotationLike, orientation_dict, pose_dict
 
 __all__ = ["Pose", "Scene"]
@@ -135,7 +142,7 @@ class Scene:
     def add_object(
         self,
         name: str,
-        geometry: Mapping[str, Any],
+        geometry: Mapping[str, Any] | MeshLike | Open3DMeshLike,
         *,
         pose: Pose | None = None,
         label: str = "",
@@ -151,7 +158,9 @@ class Scene:
         """Adds an environment object (fixed furniture by default, or ``fixed=False`` loose).
 
         ``receptacle=True`` lets the reasoner choose it; ``regions`` are named boxes of it
-        that are receptacles of their own (a shelf's tiers).
+        that are receptacles of their own (a shelf's tiers). ``geometry`` is a scene-format
+        dict, or a ``trimesh.Trimesh`` or ``open3d.geometry.TriangleMesh`` (an inline mesh,
+        see :mod:`spots.meshes`).
         """
         try:
             pose_d = pose_dict(pose, f"objects[{len(self.objects)}].pose")
@@ -163,7 +172,7 @@ class Scene:
             "attributes": dict(attributes or {}),
             "pose": pose_d,
             "fixed": fixed,
-            "geometry": _plain(geometry),
+            "geometry": geometry_dict(geometry, f"objects[{len(self.objects)}].geometry"),
         }
         if receptacle:
             obj["receptacle"] = True
@@ -177,9 +186,11 @@ class Scene:
 
     def set_target(
         self,
-        geometry: Mapping[str, Any],
+        geometry: Mapping[str, Any] | MeshLike | Open3DMeshLike,
         *,
-        orientations: Sequence[Mapping[str, Any] | RotationLike],
+        orientations: Sequence[Mapping[str, Any] | RotationLike]
+        | Literal["stable"]
+        | StableOrientations,
         name: str = "target",
         label: str = "",
         attributes: Mapping[str, str] | None = None,
@@ -192,14 +203,21 @@ class Scene:
         ``{"name": ..., "quaternion": [w, x, y, z]}``, ``{"name": ..., "rpy_deg": [...]}``,
         ``{"name": ..., "xyzw": [x, y, z, w]}``, ``{"name": ..., "rotation": R}`` or a bare
         rotation (a scipy ``Rotation``, a 3x3 matrix, ``{"wxyz": ...}``; see
-        :mod:`spots.poses`)."""
+        :mod:`spots.poses`); or ``"stable"``: the faces of its convex hull it rests on, most
+        probable first (at most 6, each at least 2 % probable;
+        ``spots.meshes.StableOrientations(max=..., min_probability=...)`` sets those;
+        docs/scene-format.md). ``geometry`` is as for :meth:`add_object` (a trimesh or Open3D
+        mesh too)."""
         tgt: dict[str, Any] = {
             "name": name,
             "label": label,
             "attributes": dict(attributes or {}),
-            "geometry": _plain(geometry),
-            "orientations": _orientations(orientations),
+            "geometry": geometry_dict(geometry, "target.geometry"),
         }
+        if isinstance(orientations, str | StableOrientations):
+            tgt.update(stable_orientations(orientations))
+        else:
+            tgt["orientations"] = _orientations(orientations)
         for key, val in zip(_PHYSICAL, (mass, density, friction, restitution), strict=True):
             if val is not None:
                 tgt[key] = float(val)
