@@ -85,3 +85,19 @@ def test_documented_examples_type_check_strictly(tmp_path: Path) -> None:
     bad.write_text('import spots\nspots.verify("s.json", backend="bulet")\n', encoding="utf-8")
     r = run("mypy", "--strict", "--no-incremental", str(bad))
     assert r.returncode != 0 and "bulet" in r.stdout, r.stdout
+
+
+def test_readme_robot_inputs_example_runs() -> None:
+    """The README's example (a URDF package, a point cloud and a trimesh mesh in, [x, y, z, w]
+    out) runs as written, from the repository root."""
+    (code,) = [c for _, c in _python_blocks(ROOT / "README.md") if "quaternions_xyzw" in c]
+    code += (
+        "assert len(r.candidates) > 0\n"
+        "assert r.candidates.quaternions_xyzw.shape == (len(r.candidates), 4)\n"
+        "assert any(o['attributes'].get('source') == 'unknown' for o in scene.objects)\n"
+        "assert all(c['orientation'].startswith('stable_') for c in r.candidates.records)\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=False
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
