@@ -15,7 +15,7 @@
 use std::collections::HashMap;
 use std::path::{Component, Path};
 
-use crate::limits::{MAX_FILE_BYTES, MAX_MESH_TRIANGLES};
+use crate::limits::{MAX_FILE_BYTES, MAX_MESH_TRIANGLES, MAX_MESH_VERTICES};
 use crate::math::DVec3;
 
 /// The mesh file extensions read (lower case; matched case-insensitively).
@@ -25,12 +25,13 @@ pub const EXTENSIONS: [&str; 6] = ["obj", "stl", "dae", "ply", "gltf", "glb"];
 pub type Triangles = (Vec<DVec3>, Vec<[u32; 3]>);
 
 /// Reads the triangles of a mesh file, by its extension (see [`EXTENSIONS`]), welded (see the
-/// module docs). Neither scaled nor checked against the count limits: `geometry::read_mesh`
-/// does that.
+/// module docs). Not scaled, and checked here only against the file's own counts;
+/// `geometry::read_mesh` scales and checks the welded mesh.
 ///
 /// # Errors
 /// A message that names the file: unreadable, larger than [`MAX_FILE_BYTES`], of a type not
-/// read, malformed, or with more than [`MAX_MESH_TRIANGLES`] triangles.
+/// read, malformed, or with more than [`MAX_MESH_TRIANGLES`] triangles or (counting the
+/// vertices its triangles use, before welding) [`MAX_MESH_VERTICES`] vertices.
 pub fn read_file(path: &Path) -> Result<Triangles, String> {
     let shown = path.display();
     let ext = path
@@ -47,9 +48,20 @@ pub fn read_file(path: &Path) -> Result<Triangles, String> {
     let bytes = read_bounded(path)?;
     // A reader that panics on a malformed file (a bug in it) makes that file's error, not
     // a crash, as parry's VHACD does in `geometry`.
-    std::panic::catch_unwind(|| parse(path, &ext, &bytes))
-        .unwrap_or_else(|_| Err(format!("{shown}: the {ext} reader failed on this file")))
-        .map(Soup::weld)
+    let soup = std::panic::catch_unwind(|| parse(path, &ext, &bytes))
+        .unwrap_or_else(|_| Err(format!("{shown}: the {ext} reader failed on this file")))?;
+    // The limit counts the file's vertices that triangles use, before bit-identical ones
+    // are welded: what the file holds, as the limits table says.
+    let used = soup.used_vertices();
+    if used > MAX_MESH_VERTICES {
+        return Err(format!(
+            "{shown}: mesh has {used} vertices and {} triangles; the limits are \
+             {MAX_MESH_VERTICES} and {MAX_MESH_TRIANGLES}. {}",
+            soup.triangles.len(),
+            crate::geometry::SIMPLIFY
+        ));
+    }
+    Ok(soup.weld())
 }
 
 /// The triangles of a file's bytes, by its (lower-case) extension.
@@ -134,6 +146,15 @@ impl Soup {
         }
         self.triangles.push(t);
         Ok(())
+    }
+
+    /// How many of the points the triangles use.
+    fn used_vertices(&self) -> usize {
+        let mut used = vec![false; self.points.len()];
+        for &i in self.triangles.iter().flatten() {
+            used[i] = true;
+        }
+        used.into_iter().filter(|&u| u).count()
     }
 
     /// Bit-identical positions merged, numbered in order of first use.
