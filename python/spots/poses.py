@@ -100,24 +100,20 @@ def _from_matrix(m: npt.NDArray[np.float64], field: str) -> list[float]:
     return _unit(quaternion_from_matrix(m), field)
 
 
-def _is_scipy_rotation(value: object) -> bool:
-    cls = type(value)
-    return cls.__name__ == "Rotation" and cls.__module__.startswith("scipy.spatial.transform")
-
-
 def quaternion_wxyz(value: Any, field: str = "rotation") -> list[float]:
     """The unit quaternion ``[w, x, y, z]`` of a rotation given in any form of
     :data:`RotationLike`, or a :class:`spots.SceneError` naming ``field``."""
-    if _is_scipy_rotation(value) or isinstance(value, ScipyRotation):
-        if getattr(value, "single", True) is False:
+    if isinstance(value, ScipyRotation):
+        rot: Any = value  # scipy's own type: `single`, `len` and `scalar_first` vary by version
+        if getattr(rot, "single", True) is False:
             raise SceneError(
-                f"expected one rotation, got a scipy Rotation holding {len(value)}",
+                f"expected one rotation, got a scipy Rotation holding {len(rot)}",
                 field=field,
             )
         try:
-            q = np.asarray(value.as_quat(scalar_first=True), dtype=np.float64)
+            q = np.asarray(rot.as_quat(scalar_first=True), dtype=np.float64)
         except TypeError:  # scipy < 1.14 has no scalar_first: its order is [x, y, z, w].
-            q = np.asarray(value.as_quat(), dtype=np.float64)[[3, 0, 1, 2]]
+            q = np.asarray(rot.as_quat(), dtype=np.float64)[[3, 0, 1, 2]]
         return _unit(q.reshape(4), field)
     if isinstance(value, Mapping):
         keys = set(value) & {"wxyz", "xyzw"}

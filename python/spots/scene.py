@@ -40,8 +40,6 @@ def _orientations(orientations: Any) -> Any:
     optional ``name`` and a rotation in any form :mod:`spots.poses` reads, or a bare
     rotation)."""
     arg = "Scene.set_target(orientations=...)"
-    if isinstance(orientations, str):
-        return orientations
     if isinstance(orientations, Mapping) or not isinstance(orientations, Sequence | np.ndarray):
         raise SceneError(
             f"expected a list of orientations, got {type(orientations).__name__}",
