@@ -778,12 +778,15 @@ def detect_apriltags(
         raise SceneError(f"must be a positive number of metres, got {tag_size!r}", field="tag_size")
     t_wc = _matrix(T_world_cam, (4, 4), "T_world_cam") if T_world_cam is not None else None
     det = pupil_apriltags.Detector(families=family, quad_decimate=quad_decimate)
-    found = det.detect(
-        gray,
-        estimate_tag_pose=True,
-        camera_params=(k[0, 0], k[1, 1], k[0, 2], k[1, 2]),
-        tag_size=tag_size,
-    )
+    try:
+        found = det.detect(
+            gray,
+            estimate_tag_pose=True,
+            camera_params=(k[0, 0], k[1, 1], k[0, 2], k[1, 2]),
+            tag_size=tag_size,
+        )
+    finally:
+        _destroy_detector(det)
     out = []
     for f in found:
         t = np.eye(4)
@@ -804,6 +807,30 @@ def detect_apriltags(
             )
         )
     return out
+
+
+def _destroy_detector(det: Any) -> None:
+    """Frees a ``pupil_apriltags.Detector`` in the order the C library needs.
+
+    ``Detector.__del__`` (pupil-apriltags 1.0.4) frees the tag families before the
+    detector, and ``apriltag_detector_destroy`` then writes into the freed families: a
+    use-after-free that corrupts the heap and aborts the process later, somewhere else.
+    Here the detector goes first, then its families, and ``__del__`` is left nothing to do.
+    The detections ``detect`` returned are Python copies, so they stay valid.
+    """
+    ptr = getattr(det, "tag_detector_ptr", None)
+    families = getattr(det, "tag_families", None)
+    libc = getattr(det, "libc", None)
+    if ptr is None or libc is None or not isinstance(families, dict):
+        return  # not the layout this was written for: leave it to the library
+    det.tag_detector_ptr = None
+    libc.apriltag_detector_destroy.restype = None
+    libc.apriltag_detector_destroy(ptr)
+    for name, tf in families.items():
+        destroy = getattr(libc, f"{name}_destroy")
+        destroy.restype = None
+        destroy(tf)
+    det.tag_families = {}
 
 
 # -- OWL-ViT ----------------------------------------------------------------------------

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -192,3 +196,27 @@ def test_render_helpers_agree_with_the_scene() -> None:
     rack = data["objects"][1]
     boxes = boxes_of(rack["geometry"], pose_matrix(rack["pose"]))
     assert len(boxes) > 50
+
+
+MALLOC_DEBUG = Path("/usr/lib/x86_64-linux-gnu/libc_malloc_debug.so.0")
+
+
+@pytest.mark.skipif(not MALLOC_DEBUG.exists(), reason="needs glibc's libc_malloc_debug")
+def test_apriltag_detectors_are_freed_without_touching_freed_memory() -> None:
+    # pupil-apriltags' own Detector.__del__ frees the tag family before the detector that
+    # still points at it; the heap corruption once aborted the test run far from here.
+    # With freed memory poisoned, a use-after-free crashes this child at once.
+    code = (
+        "import numpy as np, gc\n"
+        "from spots import perception as P\n"
+        "K = np.array([[300.0, 0, 160], [0, 300, 120], [0, 0, 1]])\n"
+        "for _ in range(3):\n"
+        "    assert P.detect_apriltags(np.full((240, 320), 128, np.uint8), K, 0.05) == []\n"
+        "    gc.collect()\n"
+        "print('freed')\n"
+    )
+    env = dict(os.environ, LD_PRELOAD=str(MALLOC_DEBUG), MALLOC_CHECK_="3", MALLOC_PERTURB_="165")
+    run = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0 and "freed" in run.stdout, (run.returncode, run.stderr[-2000:])
