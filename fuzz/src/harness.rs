@@ -310,7 +310,38 @@ pub fn mjcf(ctx: &Ctx, data: &[u8]) {
     let Some(path) = ctx.write("input.xml", data) else {
         return;
     };
-    ok("import_mjcf", backend.import_mjcf(&path, None, None));
+    let params = spots_core::scene::Params::default();
+    let parts = vec![spots_core::geometry::ConvexPart {
+        pose: spots_core::math::Pose::IDENTITY,
+        shape: spots_core::geometry::ConvexShape::Sphere { radius: 0.02 },
+    }];
+    let target = spots_core::prepare::Body {
+        name: "target".to_owned(),
+        label: String::new(),
+        attributes: Default::default(),
+        mass: spots_core::geometry::mass_props(&parts, None, Some(0.03)),
+        parts,
+        pose: spots_core::math::Pose::IDENTITY,
+        friction: 0.5,
+        restitution: 0.0,
+        fixed: false,
+    };
+    let request = spots_core::physics::MjcfRequest {
+        file: &path,
+        target_body: None,
+        target: Some(&target),
+        keyframe: None,
+        keep_visual: false,
+        params: &params,
+    };
+    ok("import_mjcf", backend.import_mjcf(&request));
+    ok(
+        "import_mjcf(keep_visual)",
+        backend.import_mjcf(&spots_core::physics::MjcfRequest {
+            keep_visual: true,
+            ..request
+        }),
+    );
     // Once more naming the first body and keyframe the file declares, to reach the
     // target-body and keyframe paths.
     let text = String::from_utf8_lossy(data);
@@ -319,7 +350,12 @@ pub fn mjcf(ctx: &Ctx, data: &[u8]) {
     if body.is_some() || key.is_some() {
         ok(
             "import_mjcf(body, key)",
-            backend.import_mjcf(&path, body.as_deref(), key.as_deref()),
+            backend.import_mjcf(&spots_core::physics::MjcfRequest {
+                target_body: body.as_deref(),
+                target: if body.is_some() { None } else { Some(&target) },
+                keyframe: key.as_deref(),
+                ..request
+            }),
         );
     }
 }

@@ -177,7 +177,11 @@ mod tests {
         let left: Vec<_> = std::fs::read_dir(d.path())
             .unwrap()
             .flatten()
-            .filter(|e| e.file_name().to_string_lossy().starts_with(".spots-9"))
+            .filter(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".spots-99999999-")
+            })
             .collect();
         assert!(left.is_empty() || !Path::new("/proc/self").exists());
         // A pending file that is dropped leaves nothing.

@@ -8,11 +8,14 @@
 //! Implementing it for another engine takes four methods: build the world, make a sim,
 //! reset it to a target pose, and step it (plus velocity kicks and a state read-out).
 
+use std::any::Any;
 use std::path::Path;
+use std::sync::Arc;
 
 use crate::error::{BackendError, SceneError};
 use crate::math::{DVec3, Pose};
 use crate::prepare::{Body, PreparedScene};
+use crate::scene::Params;
 
 /// The target's state read out of a simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,30 +40,70 @@ pub trait PhysicsBackend: Send + Sync {
     fn build_world(&self, scene: &PreparedScene) -> Result<Box<dyn PhysicsWorld>, BackendError>;
 
     /// Reads an MJCF environment file into bodies of convex parts, for candidate generation
-    /// and placement (the simulation itself then uses the file). `target_body` names the
-    /// file's body to place, if the target is one; `keyframe` the file's `<key>` whose
-    /// configuration the world is read at (`mjcf.keyframe`; `None`: the initial one). The
-    /// default says that this backend cannot read MJCF.
+    /// and placement, and may prepare the engine's model of the world for the simulation
+    /// ([`MjcfImport::model`]), so that the file is parsed and compiled once. The default
+    /// says that this backend cannot read MJCF.
     ///
     /// # Errors
     /// A [`SceneError`] (bad input, exit code 2): an unreadable file, unsupported elements,
     /// an unknown keyframe, or a backend that cannot read MJCF.
-    fn import_mjcf(
-        &self,
-        file: &Path,
-        target_body: Option<&str>,
-        keyframe: Option<&str>,
-    ) -> Result<MjcfImport, SceneError> {
-        let _ = (target_body, keyframe);
+    fn import_mjcf(&self, request: &MjcfRequest<'_>) -> Result<MjcfImport, SceneError> {
         Err(SceneError::new(
             "mjcf",
             format!(
                 "the environment is an MJCF file ({}), which the {} backend cannot read: \
                  use the mujoco backend",
-                file.display(),
+                request.file.display(),
                 self.name()
             ),
         ))
+    }
+}
+
+/// What [`PhysicsBackend::import_mjcf`] is asked to read.
+#[derive(Clone, Copy, Debug)]
+pub struct MjcfRequest<'a> {
+    /// The MJCF file (resolved against the scene's directory).
+    pub file: &'a Path,
+    /// The file's body to place, when the target is one (`mjcf_body`).
+    pub target_body: Option<&'a str>,
+    /// The scene's own target (its geometry is not one of the file's bodies), to add to the
+    /// engine's model of the world; `None` when `target_body` is given.
+    pub target: Option<&'a Body>,
+    /// The file's `<key>` whose configuration the world is read and held at
+    /// (`mjcf.keyframe`; `None`: the initial one).
+    pub keyframe: Option<&'a str>,
+    /// Keep the file's visual-only elements (`mjcf.keep_visual`). `false` (the default):
+    /// they are discarded before anything is compiled.
+    pub keep_visual: bool,
+    /// The scene's parameters (timestep, `params.mujoco`).
+    pub params: &'a Params,
+}
+
+/// An engine's prepared model of a world, made by [`PhysicsBackend::import_mjcf`] and kept
+/// in [`crate::prepare::MjcfSource::model`] until [`PhysicsBackend::build_world`] takes a
+/// copy. Only the backend that made it knows its type.
+#[derive(Clone)]
+pub struct EngineModel(pub Arc<dyn Any + Send + Sync>);
+
+impl EngineModel {
+    /// The model as the backend's own type `T`, when it is one.
+    #[must_use]
+    pub fn get<T: Any>(&self) -> Option<&T> {
+        self.0.downcast_ref()
+    }
+}
+
+impl std::fmt::Debug for EngineModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("EngineModel(..)")
+    }
+}
+
+/// Two handles are equal when they share the same model.
+impl PartialEq for EngineModel {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
     }
 }
 
@@ -74,6 +117,9 @@ pub struct MjcfImport {
     pub loose: Vec<Body>,
     /// The body to place, in its own frame, when the scene named one.
     pub target: Option<Body>,
+    /// The engine's model of the world as it will be simulated, when the backend prepared
+    /// one while reading the file.
+    pub model: Option<EngineModel>,
 }
 
 /// A built world, shared read-only by all worker threads.

@@ -17,7 +17,7 @@ use crate::geometry::{
 };
 use crate::load::SceneSource;
 use crate::math::{DQuat, DVec3, Pose};
-use crate::physics::PhysicsBackend;
+use crate::physics::{EngineModel, MjcfRequest, PhysicsBackend};
 use crate::scene::{
     DEFAULT_FRICTION, DEFAULT_RESTITUTION, Geometry, OrientationRule, Orientations, Params,
     Symmetry,
@@ -84,6 +84,10 @@ pub struct MjcfSource {
     /// The file's keyframe the world starts in (`mjcf.keyframe`; `None`: the initial
     /// configuration).
     pub keyframe: Option<String>,
+    /// The backend's model of the world as it will be simulated (the file parsed, stripped
+    /// of visual-only elements unless `mjcf.keep_visual`, held at its configuration, the
+    /// target added), made while the file was read, so that it is compiled once.
+    pub model: Option<EngineModel>,
 }
 
 impl std::fmt::Debug for PreparedScene {
@@ -125,6 +129,26 @@ impl PreparedScene {
         let mut loose = Vec::new();
         // (field, name) of each loose body, for errors.
         let mut loose_names: Vec<(String, String)> = Vec::new();
+        let t = &scene.target;
+        // The scene's own target (not one of an MJCF file's bodies), built first so that a
+        // backend can add it to its model of an MJCF world.
+        let own_target = match &t.geometry {
+            Geometry::MjcfBody { .. } => None,
+            g => {
+                let tparts = convex_parts(g, "target.geometry", &src.base_dir, &mut cache)?;
+                Some(Body {
+                    name: t.name.clone(),
+                    label: t.label.clone(),
+                    attributes: t.attributes.clone(),
+                    mass: mass_props(&tparts, t.density, t.mass),
+                    parts: tparts,
+                    pose: Pose::IDENTITY,
+                    friction: t.friction.unwrap_or(DEFAULT_FRICTION),
+                    restitution: t.restitution.unwrap_or(DEFAULT_RESTITUTION),
+                    fixed: false,
+                })
+            }
+        };
         let mut imported_target = None;
         let mut mjcf = None;
         if let Some(m) = &scene.mjcf {
@@ -144,7 +168,14 @@ impl PreparedScene {
                 None => e,
             };
             let import = backend
-                .import_mjcf(&file, target_body.as_deref(), m.keyframe.as_deref())
+                .import_mjcf(&MjcfRequest {
+                    file: &file,
+                    target_body: target_body.as_deref(),
+                    target: own_target.as_ref(),
+                    keyframe: m.keyframe.as_deref(),
+                    keep_visual: m.keep_visual,
+                    params: &scene.params,
+                })
                 .map_err(in_scene)?;
             fixed = import.fixed;
             loose_names = import
@@ -164,6 +195,7 @@ impl PreparedScene {
                 file,
                 target_body,
                 keyframe: m.keyframe.clone(),
+                model: import.model,
             });
         }
         for (i, o) in scene.objects.iter().enumerate() {
@@ -192,29 +224,21 @@ impl PreparedScene {
                 loose.push(body);
             }
         }
-        let t = &scene.target;
-        let target = match imported_target {
-            Some(mut b) => {
+        let target = match (imported_target, own_target) {
+            (Some(mut b), _) => {
                 // The scene's name, label and attributes describe it for reports and reasoning.
                 b.name = t.name.clone();
                 b.label = t.label.clone();
                 b.attributes = t.attributes.clone();
                 b
             }
-            None => {
-                let tparts =
-                    convex_parts(&t.geometry, "target.geometry", &src.base_dir, &mut cache)?;
-                Body {
-                    name: t.name.clone(),
-                    label: t.label.clone(),
-                    attributes: t.attributes.clone(),
-                    mass: mass_props(&tparts, t.density, t.mass),
-                    parts: tparts,
-                    pose: Pose::IDENTITY,
-                    friction: t.friction.unwrap_or(DEFAULT_FRICTION),
-                    restitution: t.restitution.unwrap_or(DEFAULT_RESTITUTION),
-                    fixed: false,
-                }
+            (None, Some(b)) => b,
+            (None, None) => {
+                return Err(SceneError::new(
+                    "target.geometry",
+                    "the target is a body of an MJCF file, but the scene has no `mjcf` \
+                     environment",
+                ));
             }
         };
         let orientations = match &t.orientations {

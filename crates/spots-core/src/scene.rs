@@ -63,6 +63,14 @@ pub struct MjcfEnvironment {
     /// Omitted: the file's initial configuration (`qpos0`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub keyframe: Option<String>,
+    /// Keep the file's visual-only elements when compiling it. Default `false`: they are
+    /// discarded first, since the simulation never needs them: geoms that collide with
+    /// nothing (`contype` and `conaffinity` 0) whose mass plays no part (all of a static
+    /// body's; a moving body's when they carry no mass or the body has an `<inertial>`), the
+    /// meshes no remaining geom uses, textures, lights, and cameras no sensor uses. Every
+    /// moving body's mass and inertia stay what they were.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub keep_visual: bool,
 }
 
 /// A rigid pose in the world frame (or in a parent frame, for compound parts).

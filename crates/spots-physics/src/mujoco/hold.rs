@@ -18,8 +18,6 @@
 //! Deleting an element of a specification is `unsafe` in mujoco-rs (a handle kept across a
 //! deletion would dangle); each deletion here takes a fresh handle, deletes it, and drops it.
 
-use std::path::Path;
-
 use mujoco_rs::prelude::*;
 use mujoco_rs::wrappers::mj_editing::{MjsBody, MjtOrientation};
 use spots_core::math::{DQuat, DVec3, Pose};
@@ -28,29 +26,38 @@ use super::import::{self, Role};
 
 /// Prefix of the names given to unnamed bodies, so that compiled bodies can be found in the
 /// specification by name.
-const UNNAMED: &str = "spots_unnamed_body_";
+pub(super) const UNNAMED: &str = "spots_unnamed_body_";
 
-/// Welds the articulated bodies of `spec` (parsed from `file`) at the configuration
-/// (`qpos0`, or the keyframe `keyframe`), and starts loose bodies at the keyframe's poses.
-/// Does nothing when the world has no articulated bodies and no keyframe is named.
-///
-/// Returns the names of the bodies that were welded (their joints deleted).
+/// Whether [`hold_configuration`] has anything to do: a keyframe is named, or the world has a
+/// joint other than a free one (an articulated body).
+pub(super) fn needs_hold(spec: &MjSpec, keyframe: Option<&str>) -> bool {
+    keyframe.is_some() || spec.joint_iter().any(|j| j.type_() != MjtJoint::mjJNT_FREE)
+}
+
+/// Gives every unnamed body of `spec` a name, so that [`hold_configuration`] finds the
+/// compiled bodies in it. Call it before compiling the model that function is given.
+pub(super) fn prepare_spec(spec: &mut MjSpec) -> Result<(), String> {
+    name_unnamed_bodies(spec)
+}
+
+/// Welds the articulated bodies of `spec` at the configuration (`qpos0`, or the keyframe
+/// `keyframe`), and starts loose bodies at the keyframe's poses. `model` is `spec` compiled
+/// (after [`prepare_spec`]), and is what the configuration is computed on. Does nothing when
+/// the world has no articulated bodies and no keyframe is named.
 ///
 /// # Errors
-/// The file does not compile, has no such keyframe, or an element cannot be edited.
+/// No such keyframe, or an element cannot be edited.
 pub(super) fn hold_configuration(
     spec: &mut MjSpec,
-    file: &Path,
+    model: &MjModel,
     keyframe: Option<&str>,
-) -> Result<Vec<String>, String> {
-    name_unnamed_bodies(spec)?;
-    let model = import::compile_spec(spec, file)?;
-    let roles = import::roles(&model)?;
+) -> Result<(), String> {
+    let roles = import::roles(model)?;
     let articulated = roles.contains(&Role::Articulated);
     if !articulated && keyframe.is_none() {
-        return Ok(Vec::new());
+        return Ok(());
     }
-    let config = import::configure(&model, keyframe)?;
+    let config = import::configure(model, keyframe)?;
     let frames = spec.frame_iter().next().is_some();
     // New poses (relative to the parent, in the body's frame of the specification).
     let mut moves: Vec<(String, Pose)> = Vec::new();
@@ -96,7 +103,7 @@ pub(super) fn hold_configuration(
             welded.push(name);
         }
     }
-    delete_dependents(spec, &model, &roles)?;
+    delete_dependents(spec, model, &roles)?;
     delete_all_keys(spec)?;
     for (name, pose) in &moves {
         let body = spec
@@ -110,7 +117,7 @@ pub(super) fn hold_configuration(
     for name in &welded {
         delete_joints(spec, name)?;
     }
-    Ok(welded)
+    Ok(())
 }
 
 fn wxyz(q: [f64; 4]) -> DQuat {

@@ -14,30 +14,61 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
+use mujoco_rs::wrappers::mj_editing::{MjsBody, MjsGeom, MjtInertiaFromGeom};
 use spots_core::SceneError;
 use spots_core::geometry::{ConvexPart, ConvexShape, MassProps};
 use spots_core::math::{DQuat, DVec3, Pose};
-use spots_core::physics::MjcfImport;
+use spots_core::physics::{EngineModel, MjcfImport, MjcfRequest};
 use spots_core::prepare::Body;
 use spots_core::scene::{DEFAULT_FRICTION, DEFAULT_RESTITUTION};
+
+use super::{hold, mjcf};
 
 /// Half extent (m) standing in for an infinite plane.
 const INFINITE_PLANE_HALF: f64 = 10.0;
 /// Thickness (m) of the box standing in for a plane.
 const PLANE_THICKNESS: f64 = 0.1;
 
-pub(super) fn import(
-    file: &Path,
-    target_body: Option<&str>,
-    keyframe: Option<&str>,
-) -> Result<MjcfImport, SceneError> {
+/// The model of an MJCF world as SPOTS simulates it, made once by [`import`] and kept in
+/// the prepared scene ([`spots_core::physics::EngineModel`]).
+pub(super) struct SimModel {
+    /// The compiled model (options not yet applied).
+    pub model: MjModel,
+    /// The target's body.
+    pub target_name: String,
+    /// Whether the target is the scene's own, added to the file (its geoms take the scene's
+    /// contact time constant); `false` when it is one of the file's bodies.
+    pub attached: bool,
+}
+
+/// Reads an MJCF world: the file is parsed once; its visual-only elements are discarded
+/// (unless `keep_visual`); and it is compiled once to read its bodies back. That same model
+/// is the one simulated when the world has nothing to hold (no articulated body, no
+/// keyframe): the scene's target is added before the compile. Otherwise the specification is
+/// held at the configuration the first compile gives, the target is added, and it is
+/// compiled a second time.
+pub(super) fn import(req: &MjcfRequest<'_>) -> Result<MjcfImport, SceneError> {
+    let file = req.file;
+    let keyframe = req.keyframe;
     let ferr = |m: String| SceneError::new("mjcf.file", format!("{}: {m}", file.display()));
     utf8_xml(file, 0).map_err(|m| SceneError::new("mjcf.file", m))?;
     let mut spec = load_spec(file).map_err(ferr)?;
+    if !req.keep_visual {
+        discard_visual(&mut spec).map_err(ferr)?;
+    }
+    let hold = hold::needs_hold(&spec, keyframe);
+    if hold {
+        hold::prepare_spec(&mut spec).map_err(ferr)?;
+    }
+    // With nothing to hold, the model read back is the one simulated: add the target first.
+    let attach_first = !hold && req.target.is_some();
+    if attach_first {
+        attach_target(&mut spec, req).map_err(ferr)?;
+    }
     let model = compile_spec(&mut spec, file).map_err(ferr)?;
-    drop(spec);
     let config = configure(&model, keyframe)
         .map_err(|m| SceneError::new("mjcf.keyframe", format!("{}: {m}", file.display())))?;
+    let target_body = req.target_body;
     let name_of = |b: usize| body_name(&model, b);
     let target_id = match target_body {
         None => None,
@@ -59,11 +90,19 @@ pub(super) fn import(
     let mut parts: BTreeMap<usize, Vec<ConvexPart>> = BTreeMap::new();
     let mut friction: BTreeMap<usize, f64> = BTreeMap::new();
     let ngeom = model.geom_type().len();
+    let attached_id = if attach_first {
+        model.name_to_id(MjtObjBase::mjOBJ_BODY, TARGET_BODY)
+    } else {
+        None
+    };
     for g in 0..ngeom {
         if model.geom_contype()[g] == 0 && model.geom_conaffinity()[g] == 0 {
             continue; // visual only
         }
         let b = usize::try_from(model.geom_bodyid()[g]).unwrap_or(0);
+        if Some(b) == attached_id {
+            continue; // the scene's target, which `spots-core` has built already
+        }
         let owner = owner_of(b);
         let geom_in_body = Pose::new(
             DVec3::from_array(model.geom_pos()[g]),
@@ -86,6 +125,7 @@ pub(super) fn import(
         fixed: Vec::new(),
         loose: Vec::new(),
         target: None,
+        model: None,
     };
     for (owner, parts) in parts {
         let fixed = !matches!(roles[owner], Role::Loose(_));
@@ -120,7 +160,132 @@ pub(super) fn import(
             ),
         ));
     }
+    let model = if hold {
+        hold::hold_configuration(&mut spec, &model, keyframe).map_err(ferr)?;
+        drop(model); // before the second compile: one model in memory at a time
+        if req.target.is_some() {
+            attach_target(&mut spec, req).map_err(ferr)?;
+        }
+        compile_spec(&mut spec, file).map_err(ferr)?
+    } else {
+        model
+    };
+    out.model = Some(EngineModel(Arc::new(SimModel {
+        model,
+        target_name: match req.target_body {
+            Some(b) => b.to_owned(),
+            None => TARGET_BODY.to_owned(),
+        },
+        attached: req.target.is_some(),
+    })));
     Ok(out)
+}
+
+/// Name of the scene's target once added to an MJCF world (`spots_` + the generated
+/// model's `target`).
+pub(super) const TARGET_BODY: &str = "spots_target";
+
+/// Adds the scene's own target (`req.target`) to `spec` as the free body [`TARGET_BODY`].
+fn attach_target(spec: &mut MjSpec, req: &MjcfRequest<'_>) -> Result<(), String> {
+    let Some(target) = req.target else {
+        return Ok(());
+    };
+    let mut t = MjSpec::from_xml_string(&mjcf::target_mjcf(target, req.params))
+        .map_err(|e| format!("the target's model: {e}"))?;
+    spec.world_body_mut()
+        .attach_by_deep_copy(&mut t, "spots_", "")
+        .map_err(|e| format!("attaching the target: {e}"))?;
+    Ok(())
+}
+
+/// Discards what the simulation never needs, before anything is compiled:
+///
+/// * geoms that collide with nothing (`contype` and `conaffinity` 0) whose mass plays no
+///   part: those of static bodies (no joint on the way up to the world body), and those of
+///   moving bodies that carry no mass (`mass` 0, or no `mass` and `density` 0) or whose body
+///   takes its inertia from an explicit `<inertial>` (`inertiafromgeom` "auto" or "false");
+///   a visual geom that gives a moving body mass stays, so every mass and inertia is what it
+///   was;
+/// * the meshes no remaining geom uses, every texture (and the materials' references to
+///   them), every light, and every camera that no sensor refers to.
+///
+/// Hand-written rather than MuJoCo's `mjs_discardVisual`, which compiles the whole model
+/// (reading every mesh) to turn discarded geoms' inertia into explicit inertials: that costs
+/// as much as the compile this saves.
+#[allow(unsafe_code)]
+fn discard_visual(spec: &mut MjSpec) -> Result<(), String> {
+    fn massless(g: &MjsGeom) -> bool {
+        let m = g.mass();
+        if m.is_nan() {
+            g.density() == 0.0
+        } else {
+            m == 0.0
+        }
+    }
+    fn walk(body: &mut MjsBody, moving: bool, from: MjtInertiaFromGeom) -> Result<(), String> {
+        let moving = moving || body.joint_iter(false).next().is_some();
+        let mass_matters = moving
+            && match from {
+                MjtInertiaFromGeom::mjINERTIAFROMGEOM_TRUE => true,
+                MjtInertiaFromGeom::mjINERTIAFROMGEOM_FALSE => false,
+                _ => !body.explicitinertial(),
+            };
+        while let Some(g) = body
+            .geom_iter_mut(false)
+            .find(|g| g.contype() == 0 && g.conaffinity() == 0 && (!mass_matters || massless(g)))
+        {
+            // SAFETY: the handle was taken just now, is deleted once, and is not used again.
+            unsafe { g.delete() }.map_err(|e| format!("deleting a visual geom: {e}"))?;
+        }
+        for child in body.body_iter_mut() {
+            walk(child, moving, from)?;
+        }
+        Ok(())
+    }
+    let from = spec.compiler().inertiafromgeom();
+    walk(spec.world_body_mut(), false, from)?;
+    let used: std::collections::BTreeSet<String> =
+        spec.geom_iter().map(|g| g.meshname().to_owned()).collect();
+    while let Some(m) = spec
+        .mesh_iter_mut()
+        .find(|m| !m.name().is_empty() && !used.contains(m.name()))
+    {
+        // SAFETY: the handle was taken just now, is deleted once, and is not used again.
+        unsafe { m.delete() }.map_err(|e| format!("deleting an unused mesh: {e}"))?;
+    }
+    for m in spec.material_iter_mut() {
+        m.set_textures("");
+    }
+    while let Some(t) = spec.texture_iter_mut().next() {
+        // SAFETY: the handle was taken just now, is deleted once, and is not used again.
+        unsafe { t.delete() }.map_err(|e| format!("deleting a texture: {e}"))?;
+    }
+    while let Some(l) = spec.light_iter_mut().next() {
+        // SAFETY: the handle was taken just now, is deleted once, and is not used again.
+        unsafe { l.delete() }.map_err(|e| format!("deleting a light: {e}"))?;
+    }
+    let sensed: Vec<String> = spec
+        .sensor_iter()
+        .flat_map(|s| {
+            let mut v = Vec::new();
+            if s.objtype() == MjtObjBase::mjOBJ_CAMERA {
+                v.push(s.objname().to_owned());
+            }
+            if s.reftype() == MjtObjBase::mjOBJ_CAMERA {
+                v.push(s.refname().to_owned());
+            }
+            v
+        })
+        .collect();
+    // Cameras are deleted one at a time, each through a fresh handle: the first unused one.
+    while let Some(c) = spec
+        .camera_iter_mut()
+        .find(|c| !sensed.iter().any(|n| n == c.name()))
+    {
+        // SAFETY: the handle was taken just now, is deleted once, and is not used again.
+        unsafe { c.delete() }.map_err(|e| format!("deleting a camera: {e}"))?;
+    }
+    Ok(())
 }
 
 /// How a body of an MJCF world takes part in SPOTS.
@@ -226,7 +391,7 @@ pub(super) fn configure(model: &MjModel, keyframe: Option<&str>) -> Result<Confi
 /// A body's name, `"world"` for body 0, `"body{id}"` for an unnamed one.
 pub(super) fn body_name(model: &MjModel, b: usize) -> String {
     match model.id_to_name(MjtObjBase::mjOBJ_BODY, b) {
-        Some(n) if !n.is_empty() => n.to_owned(),
+        Some(n) if !n.is_empty() && !n.starts_with(hold::UNNAMED) => n.to_owned(),
         _ if b == 0 => "world".to_owned(),
         _ => format!("body{b}"),
     }
@@ -276,8 +441,13 @@ pub(super) fn load_spec(file: &Path) -> Result<MjSpec, String> {
 /// an asset declared in an included file with the include's directory in front).
 pub(super) fn compile_spec(spec: &mut MjSpec, file: &Path) -> Result<MjModel, String> {
     let wanted = asset_files(spec, file);
-    spec.compile().map_err(|e| {
-        let m = e.to_string();
+    spec.compile()
+        .map_err(|e| with_missing_files(e.to_string(), &wanted))
+}
+
+/// `m`, MuJoCo's message, followed by the files of `wanted` that are missing, if any.
+fn with_missing_files(m: String, wanted: &[AssetFile]) -> String {
+    {
         let missing: Vec<String> = wanted
             .iter()
             .filter(|w| !w.places.iter().any(|p| p.is_file()))
@@ -295,7 +465,7 @@ pub(super) fn compile_spec(spec: &mut MjSpec, file: &Path) -> Result<MjModel, St
                 missing.join(", ")
             )
         }
-    })
+    }
 }
 
 /// An asset file of a specification, and where MuJoCo looks for it.

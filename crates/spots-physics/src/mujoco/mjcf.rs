@@ -13,7 +13,7 @@ use spots_core::geometry::{ConvexPart, ConvexShape, MassProps};
 use spots_core::math::{DVec3, Pose};
 use spots_core::prepare::{Body, PreparedScene};
 
-use spots_core::scene::MujocoParams;
+use spots_core::scene::{MujocoParams, Params};
 
 use super::MjcfName;
 
@@ -62,18 +62,17 @@ pub fn scene_mjcf(scene: &PreparedScene, opts: &MujocoParams) -> String {
 }
 
 /// A model holding only the target (to attach to an MJCF world). Its body is `target`.
-pub fn target_mjcf(scene: &PreparedScene) -> String {
+pub fn target_mjcf(target: &Body, params: &Params) -> String {
     let mut assets = String::new();
     let mut world = String::new();
-    let tc = contact_time_constant(scene);
     write_free_body(
         &mut world,
         &mut assets,
-        &scene.target,
+        target,
         "target",
         "target",
         &Pose::IDENTITY,
-        tc,
+        time_constant(params),
     );
     document("", &assets, &world)
 }
@@ -126,11 +125,15 @@ fn options_xml(timestep: f64, o: &MujocoParams) -> String {
 /// The contacts' time constant: `params.mujoco.contact_time_constant`, else four timesteps
 /// (stiffer contacts chatter; see `MujocoParams::contact_time_constant`).
 pub fn contact_time_constant(scene: &PreparedScene) -> f64 {
-    scene
-        .params
+    time_constant(&scene.params)
+}
+
+/// [`contact_time_constant`] of the scene parameters `params`.
+pub fn time_constant(params: &Params) -> f64 {
+    params
         .mujoco
         .contact_time_constant
-        .unwrap_or(4.0 * scene.params.timestep)
+        .unwrap_or(4.0 * params.timestep)
 }
 
 fn write_free_body(

@@ -23,10 +23,8 @@ mod import;
 pub mod mjcf;
 mod sim;
 
-use std::path::Path;
-
 use mujoco_rs::prelude::*;
-use spots_core::physics::{MjcfImport, PhysicsBackend, PhysicsWorld};
+use spots_core::physics::{MjcfImport, MjcfRequest, PhysicsBackend, PhysicsWorld};
 use spots_core::prepare::PreparedScene;
 use spots_core::scene::{MujocoCone, MujocoIntegrator, MujocoParams, MujocoSolver};
 use spots_core::{BackendError, SceneError};
@@ -64,25 +62,18 @@ impl PhysicsBackend for MujocoBackend {
         })
     }
 
-    fn import_mjcf(
-        &self,
-        file: &Path,
-        target_body: Option<&str>,
-        keyframe: Option<&str>,
-    ) -> Result<MjcfImport, SceneError> {
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            import::import(file, target_body, keyframe)
-        }))
-        .unwrap_or_else(|_| {
-            Err(SceneError::new(
-                "mjcf.file",
-                format!(
-                    "{}: reading the model panicked inside mujoco-rs (a name or path it \
-                     could not read; please report it with the file)",
-                    file.display()
-                ),
-            ))
-        })
+    fn import_mjcf(&self, request: &MjcfRequest<'_>) -> Result<MjcfImport, SceneError> {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| import::import(request)))
+            .unwrap_or_else(|_| {
+                Err(SceneError::new(
+                    "mjcf.file",
+                    format!(
+                        "{}: reading the model panicked inside mujoco-rs (a name or path it \
+                         could not read; please report it with the file)",
+                        request.file.display()
+                    ),
+                ))
+            })
     }
 }
 
@@ -121,28 +112,29 @@ pub fn compile(scene: &PreparedScene) -> Result<CompiledScene, BackendError> {
             (model, mjcf::TARGET_BODY.to_owned(), Some(text))
         }
         Some(src) => {
-            let ferr = |e: String| err(format!("{}: {e}", src.file.display()));
-            let mut spec = import::load_spec(&src.file).map_err(ferr)?;
-            hold::hold_configuration(&mut spec, &src.file, src.keyframe.as_deref())
-                .map_err(ferr)?;
-            let target_name = match &src.target_body {
-                Some(b) => b.clone(),
-                None => {
-                    let mut target = MjSpec::from_xml_string(&mjcf::target_mjcf(scene))
-                        .map_err(|e| err(format!("the target's model: {e}")))?;
-                    spec.world_body_mut()
-                        .attach_by_deep_copy(&mut target, "spots_", "")
-                        .map_err(|e| {
-                            err(format!(
-                                "attaching the target to {}: {e}",
-                                src.file.display()
-                            ))
-                        })?;
-                    "spots_target".to_owned()
-                }
-            };
-            let model = import::compile_spec(&mut spec, &src.file).map_err(ferr)?;
-            (model, target_name, None)
+            // Made once when the file was read (`import`): copied, not compiled again.
+            let sim = src
+                .model
+                .as_ref()
+                .and_then(|m| m.get::<import::SimModel>())
+                .ok_or_else(|| {
+                    err(format!(
+                        "{}: the MJCF world was not read by the MuJoCo backend (prepare the \
+                         scene with PreparedScene::with_backend(&MujocoBackend))",
+                        src.file.display()
+                    ))
+                })?;
+            let mut model = sim.model.clone();
+            if sim.attached {
+                // The scene's target takes the contact time constant of the parameters the
+                // world is built with now (the judge builds with its own).
+                set_time_constant(
+                    &mut model,
+                    &sim.target_name,
+                    mjcf::contact_time_constant(scene),
+                )?;
+            }
+            (model, sim.target_name.clone(), None)
         }
     };
     apply_options(model.opt_mut(), scene.params.timestep, &scene.params.mujoco);
@@ -154,6 +146,24 @@ pub fn compile(scene: &PreparedScene) -> Result<CompiledScene, BackendError> {
         target_body,
         mjcf: text,
     })
+}
+
+/// Sets the contact time constant (`solref[0]`, s) of every geom of the body `body`.
+fn set_time_constant(model: &mut MjModel, body: &str, tc: f64) -> Result<(), BackendError> {
+    let id = model
+        .name_to_id(MjtObjBase::mjOBJ_BODY, body)
+        .ok_or_else(|| err(format!("the model has no body {body:?}")))?;
+    let owner: Vec<bool> = model
+        .geom_bodyid()
+        .iter()
+        .map(|b| usize::try_from(*b).is_ok_and(|b| b == id))
+        .collect();
+    for (g, solref) in model.geom_solref_mut().iter_mut().enumerate() {
+        if owner[g] {
+            solref[0] = tc;
+        }
+    }
+    Ok(())
 }
 
 /// Sets SPOTS's simulation options on a model: the timestep, gravity -9.81 m/s² along z and
