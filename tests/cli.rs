@@ -447,6 +447,26 @@ fn compare_below_min_agreement_exits_1() {
     assert!(stderr.contains("dish_rack_small"), "{stderr}");
 }
 
+/// The 12 first concave-mesh cases include a mesh on which parry's convex decomposition
+/// panics (the generator draws it again): a panic caught and turned into an error prints
+/// nothing, no backtrace on the user's terminal.
+#[test]
+fn caught_library_panics_print_nothing() {
+    let o = cli(&[
+        "truth",
+        "--cases",
+        "12",
+        "--family",
+        "concave_mesh",
+        "--backends",
+        "rapier",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| concave_mesh | 12 "));
+}
+
 #[test]
 fn truth_runs_a_seeded_subset_and_rejects_bad_arguments() {
     let dir = tempfile::tempdir().expect("tempdir");

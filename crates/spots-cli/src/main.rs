@@ -176,6 +176,9 @@ pub fn print_out(text: &str) -> Result<(), CliError> {
 }
 
 fn main() -> ExitCode {
+    // Panics caught inside parry, the mesh readers and mujoco-rs become errors naming the
+    // input; only those print nothing.
+    spots_core::caught::install_quiet_hook();
     let cli = Cli::parse();
     let found = |r: Result<verify::Found, CliError>| {
         r.map(|f| match f {

@@ -394,7 +394,7 @@ fn mesh_parts(
             };
             // parry's VHACD can panic on some inputs (an unwrap in its clipping-plane search);
             // that is this mesh's error, not a crash.
-            let hulls = std::panic::catch_unwind(|| {
+            let hulls = crate::caught::catch(|| {
                 VHACD::decompose(&params, &pv, &tris, true).compute_exact_convex_hulls(&pv, &tris)
             })
             .map_err(|_| {

@@ -15,6 +15,7 @@
 //! unless asked ([`output::write_atomic`]).
 
 pub mod candidates;
+pub mod caught;
 pub mod density;
 pub mod error;
 pub mod geometry;

@@ -48,7 +48,7 @@ pub fn read_file(path: &Path) -> Result<Triangles, String> {
     let bytes = read_bounded(path)?;
     // A reader that panics on a malformed file (a bug in it) makes that file's error, not
     // a crash, as parry's VHACD does in `geometry`.
-    let soup = std::panic::catch_unwind(|| parse(path, &ext, &bytes))
+    let soup = crate::caught::catch(|| parse(path, &ext, &bytes))
         .unwrap_or_else(|_| Err(format!("{shown}: the {ext} reader failed on this file")))?;
     // The limit counts the file's vertices that triangles use, before bit-identical ones
     // are welded: what the file holds, as the limits table says.

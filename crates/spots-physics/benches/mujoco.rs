@@ -1,6 +1,8 @@
 //! MuJoCo backend benchmarks: rollouts per second on the shipped `dish_rack_medium` scene
-//! (600 candidates, 332 placed), with the rapier backend's rollouts of the same candidates
-//! as the baseline of the same run, and the full `verify` of the scene.
+//! (600 candidates, 332 placed; plates and a rack of convex hulls), with the rapier
+//! backend's rollouts of the same candidates as the baseline of the same run; the same
+//! rollouts counted in physics steps (`steps_*`: the per-step cost of each engine, since
+//! they end rollouts at different steps); and the full `verify` of the scene.
 //!
 //! `cargo bench -p spots-physics --features mujoco --bench mujoco`
 
@@ -36,6 +38,18 @@ fn bench(c: &mut Criterion) {
         .build_world(&prepared)
         .expect("rapier world");
 
+    let run = |world: &dyn spots_core::physics::PhysicsWorld| {
+        rollout::run_all(
+            world,
+            &cands,
+            &placements,
+            &prepared.params,
+            &prepared.symmetry,
+            &|| {},
+            &|| false,
+        )
+        .expect("rollouts")
+    };
     let mut g = c.benchmark_group("mujoco");
     g.sample_size(10);
     g.throughput(Throughput::Elements(placed as u64));
@@ -43,20 +57,17 @@ fn bench(c: &mut Criterion) {
         ("rollouts_dish_rack_medium", &mujoco),
         ("rapier_baseline_rollouts_dish_rack_medium", &rapier),
     ] {
-        g.bench_function(name, |b| {
-            b.iter(|| {
-                rollout::run_all(
-                    world.as_ref(),
-                    &cands,
-                    &placements,
-                    &prepared.params,
-                    &prepared.symmetry,
-                    &|| {},
-                    &|| false,
-                )
-                .expect("rollouts")
-            })
-        });
+        g.bench_function(name, |b| b.iter(|| run(world.as_ref())));
+    }
+    // The same rollouts with physics steps as the unit: the engines end rollouts at
+    // different steps (early exit), so this is the per-step cost, engine against engine.
+    for (name, world) in [
+        ("steps_dish_rack_medium", &mujoco),
+        ("rapier_baseline_steps_dish_rack_medium", &rapier),
+    ] {
+        let steps: usize = run(world.as_ref()).iter().map(|r| r.steps).sum();
+        g.throughput(Throughput::Elements(steps as u64));
+        g.bench_function(name, |b| b.iter(|| run(world.as_ref())));
     }
     g.throughput(Throughput::Elements(cands.len() as u64));
     g.bench_function("verify_dish_rack_medium", |b| {

@@ -25,6 +25,9 @@ pub use errors::guard;
 /// The `spots._spots` extension module.
 #[pymodule]
 fn _spots(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // This module's own copy of the Rust runtime: panics caught inside parry, the mesh
+    // readers and mujoco-rs become Python errors naming the input, and print nothing.
+    spots_core::caught::install_quiet_hook();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(verify::verify_file, m)?)?;
     m.add_function(wrap_pyfunction!(verify::verify_json, m)?)?;

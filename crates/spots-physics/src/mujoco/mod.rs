@@ -51,7 +51,7 @@ impl PhysicsBackend for MujocoBackend {
     fn build_world(&self, scene: &PreparedScene) -> Result<Box<dyn PhysicsWorld>, BackendError> {
         // mujoco-rs unwraps names as UTF-8; the import checks the files first, and this
         // turns anything it missed into an error rather than a crash.
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        spots_core::caught::catch(std::panic::AssertUnwindSafe(|| {
             Ok(Box::new(MujocoWorld::new(compile(scene)?)?) as Box<dyn PhysicsWorld>)
         }))
         .unwrap_or_else(|_| {
@@ -63,7 +63,7 @@ impl PhysicsBackend for MujocoBackend {
     }
 
     fn import_mjcf(&self, request: &MjcfRequest<'_>) -> Result<MjcfImport, SceneError> {
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| import::import(request)))
+        spots_core::caught::catch(std::panic::AssertUnwindSafe(|| import::import(request)))
             .unwrap_or_else(|_| {
                 Err(SceneError::new(
                     "mjcf.file",
