@@ -219,8 +219,12 @@ def test_an_exception_in_progress_stops_the_run_and_is_raised() -> None:
 
 _CHILD = textwrap.dedent(
     """
-    import sys, time
+    import signal, sys, time
     import spots
+    # Python turns SIGINT into KeyboardInterrupt only when its parent left SIGINT at the
+    # default; a background job (`cmd &` in a shell without job control, as CI may start
+    # the suite) inherits it ignored. Ctrl-C at a terminal is what is tested: restore it.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     # A query of about 10 s on one thread: the rack on a 6 mm grid, with 2 s of kicks.
     scene = spots.Scene.load(sys.argv[1])
     scene.candidates["spacing"] = 0.006
