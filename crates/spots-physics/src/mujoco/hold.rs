@@ -34,15 +34,9 @@ pub(super) fn needs_hold(spec: &MjSpec, keyframe: Option<&str>) -> bool {
     keyframe.is_some() || spec.joint_iter().any(|j| j.type_() != MjtJoint::mjJNT_FREE)
 }
 
-/// Gives every unnamed body of `spec` a name, so that [`hold_configuration`] finds the
-/// compiled bodies in it. Call it before compiling the model that function is given.
-pub(super) fn prepare_spec(spec: &mut MjSpec) -> Result<(), String> {
-    name_unnamed_bodies(spec)
-}
-
 /// Welds the articulated bodies of `spec` at the configuration (`qpos0`, or the keyframe
 /// `keyframe`), and starts loose bodies at the keyframe's poses. `model` is `spec` compiled
-/// (after [`prepare_spec`]), and is what the configuration is computed on. Does nothing when
+/// (after [`name_unnamed_bodies`]), and is what the configuration is computed on. Does nothing when
 /// the world has no articulated bodies and no keyframe is named.
 ///
 /// # Errors
@@ -124,8 +118,10 @@ fn wxyz(q: [f64; 4]) -> DQuat {
     DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize()
 }
 
-/// Names every unnamed body of the specification (`spots_unnamed_body_N`).
-fn name_unnamed_bodies(spec: &mut MjSpec) -> Result<(), String> {
+/// Names every unnamed body of the specification (`spots_unnamed_body_N`), so that
+/// [`hold_configuration`] finds the compiled bodies in it. Call it before compiling the
+/// model that function is given.
+pub(super) fn name_unnamed_bodies(spec: &mut MjSpec) -> Result<(), String> {
     fn walk(body: &mut MjsBody, next: &mut usize, taken: &[String]) -> Result<(), String> {
         for child in body.body_iter_mut() {
             if child.name().is_empty() {

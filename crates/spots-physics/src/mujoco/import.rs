@@ -58,7 +58,7 @@ pub(super) fn import(req: &MjcfRequest<'_>) -> Result<MjcfImport, SceneError> {
     }
     let hold = hold::needs_hold(&spec, keyframe);
     if hold {
-        hold::prepare_spec(&mut spec).map_err(ferr)?;
+        hold::name_unnamed_bodies(&mut spec).map_err(ferr)?;
     }
     // With nothing to hold, the model read back is the one simulated: add the target first.
     let attach_first = !hold && req.target.is_some();
@@ -91,7 +91,7 @@ pub(super) fn import(req: &MjcfRequest<'_>) -> Result<MjcfImport, SceneError> {
     let mut friction: BTreeMap<usize, f64> = BTreeMap::new();
     let ngeom = model.geom_type().len();
     let attached_id = if attach_first {
-        model.name_to_id(MjtObjBase::mjOBJ_BODY, TARGET_BODY)
+        model.name_to_id(MjtObjBase::mjOBJ_BODY, mjcf::TARGET_BODY)
     } else {
         None
     };
@@ -174,18 +174,15 @@ pub(super) fn import(req: &MjcfRequest<'_>) -> Result<MjcfImport, SceneError> {
         model,
         target_name: match req.target_body {
             Some(b) => b.to_owned(),
-            None => TARGET_BODY.to_owned(),
+            None => mjcf::TARGET_BODY.to_owned(),
         },
         attached: req.target.is_some(),
     })));
     Ok(out)
 }
 
-/// Name of the scene's target once added to an MJCF world (`spots_` + the generated
-/// model's `target`).
-pub(super) const TARGET_BODY: &str = "spots_target";
-
-/// Adds the scene's own target (`req.target`) to `spec` as the free body [`TARGET_BODY`].
+/// Adds the scene's own target (`req.target`) to `spec` as the free body
+/// [`mjcf::TARGET_BODY`]: the target model's body `target` under the prefix `spots_`.
 fn attach_target(spec: &mut MjSpec, req: &MjcfRequest<'_>) -> Result<(), String> {
     let Some(target) = req.target else {
         return Ok(());
@@ -447,24 +444,21 @@ pub(super) fn compile_spec(spec: &mut MjSpec, file: &Path) -> Result<MjModel, St
 
 /// `m`, MuJoCo's message, followed by the files of `wanted` that are missing, if any.
 fn with_missing_files(m: String, wanted: &[AssetFile]) -> String {
-    {
-        let missing: Vec<String> = wanted
-            .iter()
-            .filter(|w| !w.places.iter().any(|p| p.is_file()))
-            .map(|w| {
-                let places: Vec<String> =
-                    w.places.iter().map(|p| p.display().to_string()).collect();
-                format!("{} ({})", places.join(" or "), w.what)
-            })
-            .collect();
-        if missing.is_empty() {
-            m
-        } else {
-            format!(
-                "{m}; files this model needs are missing: {}",
-                missing.join(", ")
-            )
-        }
+    let missing: Vec<String> = wanted
+        .iter()
+        .filter(|w| !w.places.iter().any(|p| p.is_file()))
+        .map(|w| {
+            let places: Vec<String> = w.places.iter().map(|p| p.display().to_string()).collect();
+            format!("{} ({})", places.join(" or "), w.what)
+        })
+        .collect();
+    if missing.is_empty() {
+        m
+    } else {
+        format!(
+            "{m}; files this model needs are missing: {}",
+            missing.join(", ")
+        )
     }
 }
 
