@@ -581,13 +581,14 @@ fn reason_echoes_ids_writes_json_atomically_and_names_queries_in_warnings() {
     assert!(!out2.exists());
 }
 
-/// `verify --shard K/N --partial` and `combine` give exactly `verify --json` (reasoning
-/// included), apart from timings; partials that do not make one query exit 2 naming why.
+/// `verify --shard K/N --partial` and `combine` give exactly `verify --exhaustive --json`
+/// (reasoning included), apart from timings; partials that do not make one query exit 2
+/// naming why.
 #[test]
 fn sharded_verify_and_combine_equal_one_verify() {
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = "assets/scenes/category_shelf.json";
-    let want = strip_timings(verify_json(scene, &["--seed", "5"]));
+    let want = strip_timings(verify_json(scene, &["--seed", "5", "--exhaustive"]));
     let part = |k: usize| dir.path().join(format!("part-{k}.json"));
     for k in 1..=3 {
         let shard = format!("{k}/3");
@@ -754,4 +755,37 @@ fn package_urls_resolve_through_ros_package_path_and_ament_prefix_path() {
     .expect("copy");
     let o = verify_with_env(&scene, &[("AMENT_PREFIX_PATH", &d.path().join("install"))]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn exhaustive_simulates_every_placed_candidate_and_says_so() {
+    let scene = "assets/scenes/dish_rack_small.json";
+    let fine = verify_json(scene, &["--reasoner", "none"]);
+    let full = verify_json(scene, &["--reasoner", "none", "--exhaustive"]);
+    let skipped = fine["stats"]["ends"]["skipped"].as_u64().expect("some skipped");
+    assert!(full["stats"]["ends"].get("skipped").is_none());
+    assert_eq!(full["params"]["search"]["exhaustive"], true);
+    assert_eq!(fine["params"]["search"]["exhaustive"], false);
+    assert_eq!(
+        fine["stats"]["simulated"].as_u64().unwrap() + skipped,
+        full["stats"]["simulated"].as_u64().unwrap()
+    );
+    let o = cli(&["verify", scene, "--quiet", "--reasoner", "none"]);
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        table.contains(&format!("({skipped} skipped by coarse to fine")),
+        "{table}"
+    );
+    // Shards simulate every candidate of theirs already.
+    let o = cli(&[
+        "verify",
+        scene,
+        "--exhaustive",
+        "--shard",
+        "1/2",
+        "--partial",
+        "-",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--exhaustive"));
 }

@@ -31,7 +31,7 @@ from ._spots import (
     backend_names,
     reasoner_names,
 )
-from .errors import BackendError, ReasonerError, SceneError, SpotsError, check_int
+from .errors import BackendError, ReasonerError, SceneError, SpotsError, check_bool, check_int
 from .poses import QuaternionOrderWarning
 from .scene import Scene, dumps_checked
 from .types import (
@@ -99,6 +99,7 @@ def verify(
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
     progress: ProgressCallback | None = None,
+    exhaustive: bool | None = None,
 ) -> VerifyResult:
     """Runs one placement query: candidates, rollouts, rewards, density, samples.
 
@@ -152,6 +153,7 @@ def verify(
         "record": record,
         "llm_timeout": llm_timeout,
         "llm_budget": llm_budget,
+        "exhaustive": check_bool("exhaustive", exhaustive),
     }
     if progress is not None and not callable(progress):
         what = type(progress).__name__
@@ -187,6 +189,7 @@ _ARGUMENTS = frozenset(
         "llm_budget",
         "progress",
         "partials",
+        "exhaustive",
     }
 )
 

@@ -58,6 +58,7 @@ def verify_file(
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
     progress: ProgressCallback | None = None,
+    exhaustive: bool | None = None,
 ) -> VerifyResult: ...
 def verify_json(
     text: str,
@@ -73,6 +74,7 @@ def verify_json(
     llm_timeout: float | None = None,
     llm_budget: float | None = None,
     progress: ProgressCallback | None = None,
+    exhaustive: bool | None = None,
 ) -> VerifyResult: ...
 def validate_json(text: str, *, base_dir: str | os.PathLike[str]) -> None: ...
 def scene_schema() -> str: ...

@@ -85,3 +85,11 @@ def check_int(name: str, value: object, lo: int, hi: int | None = None) -> int |
         bound = f"from {lo} to {hi}" if hi is not None else f"at least {lo}"
         raise SceneError(f"must be {bound}, got {v}", field=name)
     return v
+
+
+def check_bool(name: str, value: object) -> bool | None:
+    """``value`` as a bool (``None`` passes), or a :class:`SceneError` naming the argument:
+    ``1`` or ``"yes"`` is refused rather than read as true."""
+    if value is None or isinstance(value, bool):
+        return value
+    raise SceneError(f"expected True or False, got {type(value).__name__}", field=name)

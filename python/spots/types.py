@@ -39,7 +39,8 @@ Reasoner = Literal["embedded", "llm", "llm-strict", "none"]
 #: after setting ``bar.total = t``; see :func:`spots.tqdm_progress`.
 ProgressCallback = Callable[[int, int], object]
 
-#: Why a candidate's rollout ended; ``at_rest`` and ``horizon`` are the stable ones.
+#: Why a candidate's rollout ended; ``at_rest`` and ``horizon`` are the stable ones,
+#: ``skipped`` means coarse to fine did not simulate it (``params.search``).
 EndReason = Literal[
     "at_rest",
     "horizon",
@@ -51,6 +52,7 @@ EndReason = Literal[
     "blocked",
     "no_support",
     "diverged",
+    "skipped",
 ]
 
 
@@ -93,6 +95,7 @@ class TestedRecord(TypedDict):
     stability: float
     reasonableness: float
     weight: float
+    share: float
     density: float
     max_tilt_deg: float
     max_drift: float

@@ -77,7 +77,7 @@ def scenes(tmp: Path, n: int, *, bad: int | None = None) -> list[Path]:
 @pytest.mark.parametrize("backend", spots.backend_names())
 def test_a_sharded_query_equals_one_verify(cluster: Cluster, backend: str) -> None:
     scene = ROOT / "assets/scenes/category_shelf.json"
-    want = comparable(spots.verify(scene, backend=backend, seed=4).to_json())
+    want = comparable(spots.verify(scene, backend=backend, seed=4, exhaustive=True).to_json())
     for shards in (1, 2, 7):
         got = spots.ray.verify(scene, shards=shards, backend=backend, seed=4)
         assert comparable(got.to_json()) == want, f"{shards} shards"

@@ -148,6 +148,7 @@ def test_bad_file_names_the_file(tmp_path: Path) -> None:
         ({"samples": 0}, "samples"),
         ({"backend": "bullet"}, "backend"),
         ({"reasoner": "oracle"}, "reasoner"),
+        ({"exhaustive": 1}, "exhaustive"),
     ],
 )
 def test_bad_arguments_name_the_argument(
@@ -227,3 +228,18 @@ def test_same_answer_as_the_cli(tmp_path: Path) -> None:
         for k in ("wall_seconds", "rollout_seconds", "rollouts_per_second", "threads"):
             d["stats"].pop(k)
     assert got == want
+
+
+def test_coarse_to_fine_by_default_and_exhaustive_on_request() -> None:
+    rack = SCENES / "dish_rack_medium.json"
+    fine = spots.verify(rack, reasoner="none")
+    full = spots.verify(rack, reasoner="none", exhaustive=True)
+    ends = fine.stats["ends"]
+    placed = full.stats["simulated"]
+    assert "skipped" not in full.stats["ends"]
+    assert fine.stats["simulated"] + ends["skipped"] == placed
+    assert 2 * fine.stats["simulated"] <= placed
+    # Only simulated poses come back.
+    tested = fine.tested.records
+    for i in fine.candidates.index:
+        assert tested[int(i)]["end"] in ("at_rest", "horizon")

@@ -188,7 +188,8 @@ pub struct PipelineRuns {
     pub stability_only: Outcome,
 }
 
-/// Runs SPOTS, and stability only on SPOTS's rollouts.
+/// Runs SPOTS, and stability only on SPOTS's rollouts; `exhaustive` simulates every
+/// candidate instead of coarse to fine.
 ///
 /// # Errors
 /// Scene, backend or density errors.
@@ -198,10 +199,12 @@ pub fn spots_and_stability_only(
     samples: usize,
     decision: Option<&Decision>,
     llm: bool,
+    exhaustive: bool,
 ) -> Result<PipelineRuns, SpotsError> {
     let opts = VerifyOptions {
         samples: Some(samples),
         reasonable: decision.map(|d| d.region.clone()),
+        exhaustive: Some(exhaustive),
         ..VerifyOptions::default()
     };
     let t = Instant::now();
@@ -233,7 +236,8 @@ pub fn spots_and_stability_only(
     })
 }
 
-/// SPOTS with the paper's criterion and reward (eq. 1 and 2, sigma 0.02).
+/// SPOTS with the paper's criterion and reward (eq. 1 and 2, sigma 0.02); `exhaustive` as
+/// for [`spots_and_stability_only`].
 ///
 /// # Errors
 /// Scene, backend or density errors.
@@ -243,11 +247,13 @@ pub fn spots_paper(
     samples: usize,
     decision: Option<&Decision>,
     llm: bool,
+    exhaustive: bool,
 ) -> Result<Outcome, SpotsError> {
     let opts = VerifyOptions {
         samples: Some(samples),
         criterion: Some(Criterion::SpotsPaper { sigma: 0.02 }),
         reasonable: decision.map(|d| d.region.clone()),
+        exhaustive: Some(exhaustive),
         ..VerifyOptions::default()
     };
     let t = Instant::now();

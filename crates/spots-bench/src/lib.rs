@@ -95,6 +95,8 @@ pub struct TableConfig<'a> {
     pub reasoner: String,
     /// Whether the reasoner is an LLM (fills the token column).
     pub llm: bool,
+    /// SPOTS simulates every candidate instead of coarse to fine (`params.search`).
+    pub exhaustive: bool,
     /// The command line, for the report.
     pub command: Vec<String>,
 }
@@ -149,6 +151,7 @@ pub fn run_table(
             spec: JudgeSpec::default(),
         },
         reasoner: cfg.reasoner.clone(),
+        exhaustive: cfg.exhaustive,
         seed: cfg.seed,
         trials: cfg.trials,
         samples: cfg.samples,
@@ -176,8 +179,16 @@ fn run_trial(cfg: &TableConfig<'_>, trial: &Trial) -> Result<TrialRecord, BenchE
         None => None,
     };
     let d = decision.as_ref();
-    let pipe = baselines::spots_and_stability_only(src, cfg.backend, cfg.samples, d, cfg.llm)?;
-    let paper = baselines::spots_paper(src, cfg.backend, cfg.samples, d, cfg.llm)?;
+    let pipe = baselines::spots_and_stability_only(
+        src,
+        cfg.backend,
+        cfg.samples,
+        d,
+        cfg.llm,
+        cfg.exhaustive,
+    )?;
+    let paper =
+        baselines::spots_paper(src, cfg.backend, cfg.samples, d, cfg.llm, cfg.exhaustive)?;
     let ro = baselines::reasoning_only(
         src,
         &prepared,

@@ -199,6 +199,8 @@ pub struct BenchReport {
     pub judge: JudgeInfo,
     /// The reasoner.
     pub reasoner: String,
+    /// Whether SPOTS simulated every candidate (`--exhaustive`) instead of coarse to fine.
+    pub exhaustive: bool,
     /// Base seed.
     pub seed: u64,
     /// Trials per scenario.
@@ -377,7 +379,7 @@ pub fn markdown(r: &BenchReport) -> String {
     let _ = writeln!(o, "# SPOTS benchmark (Table I)\n");
     let _ = writeln!(
         o,
-        "{} trials per scenario, {} candidates requested per query, seed {}; verifier backend `{}`, judge backend `{}`{}; reasoner `{}`.",
+        "{} trials per scenario, {} candidates requested per query, seed {}; verifier backend `{}`, judge backend `{}`{}; reasoner `{}`; SPOTS {}.",
         r.trials,
         r.samples,
         r.seed,
@@ -388,7 +390,12 @@ pub fn markdown(r: &BenchReport) -> String {
         } else {
             " (**not the specified MuJoCo judge: development only**)"
         },
-        r.reasoner
+        r.reasoner,
+        if r.exhaustive {
+            "simulates every candidate (`--exhaustive`)"
+        } else {
+            "coarse to fine"
+        }
     );
     let _ = writeln!(
         o,

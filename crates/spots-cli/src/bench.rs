@@ -58,6 +58,9 @@ pub struct BenchArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// SPOTS simulates every candidate instead of coarse to fine (`params.search`).
+    #[arg(long)]
+    pub exhaustive: bool,
 }
 
 /// Runs `bench`.
@@ -129,6 +132,7 @@ pub fn run(a: &BenchArgs) -> Result<(), CliError> {
         chooser,
         reasoner: a.reasoner.clone(),
         llm: matches!(kind, ReasonerKind::Llm { .. }),
+        exhaustive: a.exhaustive,
         command: std::env::args().collect(),
     };
     let total = (cfg.scenarios.len() * trials) as u64;

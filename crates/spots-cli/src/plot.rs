@@ -3,7 +3,7 @@
 //! Two panels: a top view (x-y) and a side view (x-z or y-z). Each shows the environment's
 //! outlines (the `outlines` of the result), the placement density as a heat map, the
 //! stable, unstable and unsimulated candidates, and the returned candidates numbered by
-//! rank. The heat map is the result's own weighted KDE (same points, weights and
+//! rank. The heat map is the result's own weighted KDE (same points, weights × shares and
 //! bandwidth) integrated over the axis the view looks along, in 1/m².
 //!
 //! Text uses the Ubuntu Light font compiled into the binary (`epaint_default_fonts`), so
@@ -84,6 +84,13 @@ pub struct TestedIn {
     pub stable: bool,
     /// Density weight.
     pub weight: f64,
+    /// Share of the candidate grid (coarse to fine); results from before it have none: 1.
+    #[serde(default = "one")]
+    pub share: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// A pose's position.
@@ -190,6 +197,12 @@ pub fn read_input(path: &Path) -> Result<PlotInput, CliError> {
             return Err(bad(
                 &format!("tested[{i}].weight"),
                 format!("must be finite and non-negative, got {}", t.weight),
+            ));
+        }
+        if !(t.share.is_finite() && t.share >= 0.0) {
+            return Err(bad(
+                &format!("tested[{i}].share"),
+                format!("must be finite and non-negative, got {}", t.share),
             ));
         }
     }
@@ -304,9 +317,9 @@ pub fn density_grid(input: &PlotInput, view: &View, n: (usize, usize)) -> Option
             [p[view.across], p[view.up], 0.0]
         })
         .collect();
-    let mut w: Vec<f64> = stable.iter().map(|t| t.weight).collect();
+    let mut w: Vec<f64> = stable.iter().map(|t| t.weight * t.share).collect();
     if input.stats.uniform_weights || w.iter().all(|x| *x <= 0.0) {
-        w = vec![1.0; w.len()];
+        w = stable.iter().map(|t| t.share).collect();
     }
     let kde = WeightedKde::new(pts, w, h).ok()?;
     // The 3D Gaussian at zero offset along the flattened axis is the 2D marginal times
@@ -616,6 +629,7 @@ mod tests {
                     start: Some(PositionIn { position: *p }),
                     stable: *s,
                     weight: *w,
+                    share: 1.0,
                 })
                 .collect(),
             candidates: vec![],

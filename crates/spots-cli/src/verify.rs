@@ -44,6 +44,10 @@ pub struct VerifyArgs {
     /// Record the run to this MCAP file for Foxglove (atomically; see docs/visualizing.md).
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Simulate every placed candidate instead of coarse to fine (sets
+    /// params.search.exhaustive; docs/scene-format.md, "Coarse to fine").
+    #[arg(long, conflicts_with = "shard")]
+    pub exhaustive: bool,
     /// Run only shard K of N of the candidates' rollouts (1-based, e.g. `2/7`: every
     /// candidate whose index i has i % N == K - 1) and write them to `--partial`;
     /// `spots-cli combine` merges the shards into exactly this command's result
@@ -152,6 +156,7 @@ pub fn run(a: &VerifyArgs) -> Result<Found, CliError> {
         samples: a.samples,
         chooser,
         instruction: a.instruction.clone(),
+        exhaustive: a.exhaustive.then_some(true),
         cancel: Some(crate::interrupt_flag()),
         ..VerifyOptions::default()
     };
@@ -421,11 +426,21 @@ fn table(r: &VerifyResult) -> String {
         }
         None => o.push_str("reasoner: none (r_r = 0 for every candidate)\n"),
     }
+    let skipped = s
+        .ends
+        .get(&spots_core::stability::EndReason::Skipped)
+        .copied()
+        .unwrap_or(0);
     let _ = writeln!(
         o,
-        "{} candidates tested, {} simulated, {} stable ({} backend, seed {}, {} threads, {:.2} s, {:.0} rollouts/s)",
+        "{} candidates tested, {} simulated{}, {} stable ({} backend, seed {}, {} threads, {:.2} s, {:.0} rollouts/s)",
         s.tested,
         s.simulated,
+        if skipped > 0 {
+            format!(" ({skipped} skipped by coarse to fine; --exhaustive simulates them)")
+        } else {
+            String::new()
+        },
         s.stable,
         s.backend,
         s.seed,

@@ -6,7 +6,8 @@
 //! through [`physics::PhysicsBackend`]; `spots-physics` provides rapier3d and MuJoCo.
 //!
 //! Data flows one way, one module per stage:
-//! [`scene`]/[`load`] -> [`prepare`] -> [`candidates`] -> [`rollout`] (judged by
+//! [`scene`]/[`load`] -> [`prepare`] -> [`candidates`] -> [`refine`] (which are simulated)
+//! -> [`rollout`] (judged by
 //! [`stability`]) -> [`rewards`] -> [`density`] -> samples, all tied together by
 //! [`pipeline::verify`].
 //!
@@ -30,6 +31,7 @@ pub mod physics;
 pub mod pipeline;
 pub mod prepare;
 pub mod reasoning;
+pub mod refine;
 pub mod resting;
 pub mod rewards;
 pub mod rollout;

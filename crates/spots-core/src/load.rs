@@ -846,6 +846,35 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
             ),
         ));
     }
+    let sp = &p.search;
+    for (v, lo, f) in [
+        (sp.coarse, 1.0, "params.search.coarse"),
+        (sp.refine, 0.0, "params.search.refine"),
+    ] {
+        finite(v, f)?;
+        if !(lo..=16.0).contains(&v) {
+            return Err(SceneError::new(
+                f,
+                format!("must be in [{lo}, 16] pitches, got {v}"),
+            ));
+        }
+    }
+    if sp.rounds > 64 {
+        return Err(SceneError::new(
+            "params.search.rounds",
+            format!("must be at most 64, got {}", sp.rounds),
+        ));
+    }
+    if sp.min_candidates > limits::MAX_CANDIDATES {
+        return Err(SceneError::new(
+            "params.search.min_candidates",
+            format!(
+                "must be at most {} (the candidate limit), got {}",
+                limits::MAX_CANDIDATES,
+                sp.min_candidates
+            ),
+        ));
+    }
     let m = &p.mujoco;
     let max_it = limits::MAX_SOLVER_ITERATIONS;
     for (v, lo, f) in [

@@ -40,6 +40,9 @@ pub struct VerifyOptions {
     pub chooser: Option<SharedChooser>,
     /// Overrides the scene's `instruction`.
     pub instruction: Option<String>,
+    /// Overrides `params.search.exhaustive`: `Some(true)` simulates every placed candidate,
+    /// `Some(false)` runs coarse to fine.
+    pub exhaustive: Option<bool>,
     /// Set it (from another thread, or a signal handler) to stop the run: the rollouts
     /// stop within one rollout per worker and `verify` returns [`SpotsError::Cancelled`].
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
@@ -55,6 +58,7 @@ impl std::fmt::Debug for VerifyOptions {
             .field("reasonable", &self.reasonable)
             .field("chooser", &self.chooser.as_ref().map(|_| "..."))
             .field("instruction", &self.instruction)
+            .field("exhaustive", &self.exhaustive)
             .field("cancel", &self.cancel)
             .finish()
     }
@@ -105,6 +109,10 @@ pub struct TestedCandidate {
     pub reasonableness: f64,
     /// Density weight.
     pub weight: f64,
+    /// Its share of the candidate grid in the density (its kernel's weight is
+    /// `weight × share`): 1, plus the skipped candidates it stands for under coarse to fine
+    /// (see [`crate::refine::shares`]); 0 when it was not simulated.
+    pub share: f64,
     /// Density at this point (0 for unstable candidates).
     pub density: f64,
     /// Largest tilt, degrees.
@@ -202,9 +210,11 @@ pub fn verify(
     let query = Query::prepare(src, backend, opts)?;
     // Reasoning first: a reasoner that cannot run fails the query before the physics.
     let (reasoning, reasonable) = in_file(reason(src, &query.scene, opts), src)?;
-    let all: Vec<usize> = (0..query.cands.len()).collect();
     let tr = Instant::now();
-    let rollouts = query.rollouts(&all, progress, opts.cancel.as_deref())?;
+    let rollouts = in_file(
+        query.search(reasonable.as_ref(), progress, opts.cancel.as_deref()),
+        src,
+    )?;
     let rollout_seconds = tr.elapsed().as_secs_f64();
     let result = in_file(
         query.assemble(t0, &rollouts, rollout_seconds, reasoning, reasonable),
@@ -229,7 +239,7 @@ fn in_file<T>(r: Result<T, SpotsError>, src: &SceneSource) -> Result<T, SpotsErr
 /// generated and the physics world built, once. [`verify`] is `prepare`, every rollout
 /// and what follows; [`Query::partial`] and [`Query::combine`] split the same work into
 /// pieces that can run in other processes or on other machines (see [`crate::shard`]), and
-/// give exactly what [`verify`] gives.
+/// give exactly what [`verify`] gives with `exhaustive` set (shards simulate every candidate).
 ///
 /// ```no_run
 /// # fn demo(src: &spots_core::SceneSource, backend: &dyn spots_core::physics::PhysicsBackend)
@@ -340,20 +350,31 @@ impl Query {
         progress: &(dyn Fn(ProgressEvent) + Sync),
         cancel: Option<&std::sync::atomic::AtomicBool>,
     ) -> Result<Vec<Rollout>, SpotsError> {
-        let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
-        let cands: Vec<Candidate> = indices.iter().map(|&i| self.cands[i].clone()).collect();
-        let placements: Vec<Placement> = cands
+        let placements: Vec<Placement> = indices
             .par_iter()
-            .map(|c| candidates::place(&self.scene, c))
+            .map(|&i| candidates::place(&self.scene, &self.cands[i]))
             .collect();
-        progress(ProgressEvent::Candidates(cands.len()));
+        progress(ProgressEvent::Candidates(indices.len()));
+        self.simulate(indices, &placements, progress, cancel)
+    }
+
+    /// Simulates the candidates `indices` from their `placements` (one each, in order).
+    fn simulate(
+        &self,
+        indices: &[usize],
+        placements: &[Placement],
+        progress: &(dyn Fn(ProgressEvent) + Sync),
+        cancel: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Result<Vec<Rollout>, SpotsError> {
+        let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
         if cancelled() {
             return Err(SpotsError::Cancelled);
         }
+        let cands: Vec<Candidate> = indices.iter().map(|&i| self.cands[i].clone()).collect();
         let rollouts = rollout::run_all(
             self.world.as_ref(),
             &cands,
-            &placements,
+            placements,
             &self.params,
             &self.scene.symmetry,
             &|| progress(ProgressEvent::RolloutDone),
@@ -368,6 +389,120 @@ impl Query {
         })?;
         if cancelled() {
             return Err(SpotsError::Cancelled);
+        }
+        Ok(rollouts)
+    }
+
+    /// Every candidate's rollout, in index order, as `params.search` says: all of them
+    /// (`exhaustive`), or coarse to fine (see [`crate::refine`]), where a candidate left out
+    /// gets a [`EndReason::Skipped`] rollout. `reasonable` is the receptacle the density
+    /// will be restricted to, as in [`verify`].
+    ///
+    /// # Errors
+    /// A backend failure, a density error, or [`SpotsError::Cancelled`].
+    pub fn search(
+        &self,
+        reasonable: Option<&Reasonableness>,
+        progress: &(dyn Fn(ProgressEvent) + Sync),
+        cancel: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Result<Vec<Rollout>, SpotsError> {
+        let n = self.cands.len();
+        let s = &self.params.search;
+        if s.exhaustive {
+            let all: Vec<usize> = (0..n).collect();
+            return self.rollouts(&all, progress, cancel);
+        }
+        let placements: Vec<Placement> = self
+            .cands
+            .par_iter()
+            .map(|c| candidates::place(&self.scene, c))
+            .collect();
+        let mut rollouts: Vec<Rollout> = placements
+            .iter()
+            .map(|p| {
+                Rollout::not_placed(match p {
+                    Placement::Blocked => EndReason::Blocked,
+                    Placement::NoSupport => EndReason::NoSupport,
+                    Placement::Placed(_) => EndReason::Skipped,
+                })
+            })
+            .collect();
+        let placed: Vec<bool> = placements
+            .iter()
+            .map(|p| matches!(p, Placement::Placed(_)))
+            .collect();
+        let skipped = |r: &[Rollout]| -> Vec<usize> {
+            (0..n).filter(|&i| r[i].end == EndReason::Skipped).collect()
+        };
+        let mut planned = 0;
+        let mut run = |idx: &[usize], rollouts: &mut Vec<Rollout>| -> Result<(), SpotsError> {
+            if idx.is_empty() {
+                return Ok(());
+            }
+            planned += idx.len();
+            progress(ProgressEvent::Candidates(planned));
+            let ps: Vec<Placement> = idx.iter().map(|&i| placements[i]).collect();
+            for (&i, r) in idx.iter().zip(self.simulate(idx, &ps, progress, cancel)?) {
+                rollouts[i] = r;
+            }
+            Ok(())
+        };
+        if placed.iter().filter(|p| **p).count() < s.min_candidates {
+            run(&skipped(&rollouts), &mut rollouts)?;
+            return Ok(rollouts);
+        }
+        let nb = crate::refine::Neighbourhoods::new(&self.cands, &placed);
+        let coarse = nb.coarse(&self.cands, s.coarse);
+        run(&coarse, &mut rollouts)?;
+        // Fill: nothing stable where the samples will be drawn means the coarse pass may
+        // have stepped over it; simulate everything there (then, if still nothing, all).
+        let radius = self.params.receptacle_radius;
+        let in_region =
+            |i: usize| reasonable.is_none_or(|r| r.reward(self.cands[i].point, radius) > 0.0);
+        if !(0..n).any(|i| rollouts[i].stable && in_region(i)) {
+            let there: Vec<usize> = skipped(&rollouts)
+                .into_iter()
+                .filter(|&i| in_region(i))
+                .collect();
+            run(&there, &mut rollouts)?;
+        }
+        if !rollouts.iter().any(|r| r.stable) {
+            run(&skipped(&rollouts), &mut rollouts)?;
+        }
+        // Refinement: the coarse candidates the density draws get their neighbourhoods.
+        let mut trigger = vec![false; n];
+        for &i in &coarse {
+            trigger[i] = true;
+        }
+        // With no confirmations the draws are kept without asking.
+        let keep_all = |t: &[(usize, crate::math::Pose)]| Ok(vec![true; t.len()]);
+        let mut draft = self.params.clone();
+        draft.confirmations = 0;
+        for _ in 0..s.rounds {
+            let d = sample_stage(
+                &self.scene,
+                &self.cands,
+                &rollouts,
+                reasonable,
+                &draft,
+                &keep_all,
+            )?;
+            let mut todo: Vec<usize> = Vec::new();
+            for k in d.returned.iter().chain(&d.modes).map(|c| c.index) {
+                if std::mem::take(&mut trigger[k]) {
+                    todo.extend(
+                        nb.within(&self.cands, k, s.refine)
+                            .into_iter()
+                            .filter(|&j| rollouts[j].end == EndReason::Skipped),
+                    );
+                }
+            }
+            todo.sort_unstable();
+            todo.dedup();
+            if todo.is_empty() {
+                break;
+            }
+            run(&todo, &mut rollouts)?;
         }
         Ok(rollouts)
     }
@@ -456,8 +591,10 @@ impl Query {
 
     /// Combines partials that together hold every candidate exactly once into the query's
     /// result: reasoning (with `opts`' reasoner, receptacle and instruction), rewards,
-    /// density, samples and their confirmation rollouts. The result equals [`verify`]'s for
-    /// the same scene and options, apart from the timing statistics: `wall_seconds` is this
+    /// density, samples and their confirmation rollouts. Shards simulate every candidate
+    /// (coarse to fine chooses each round from the verdicts of the last, which shards run
+    /// apart cannot share), so the result equals [`verify`]'s for the same scene and options
+    /// with `exhaustive` set (and says so in `params.search`), apart from the timing statistics: `wall_seconds` is this
     /// call's, `rollout_seconds` the partials' sum, `threads` this call's pool.
     ///
     /// # Errors
@@ -473,12 +610,15 @@ impl Query {
         // Errors name the partial (its file, or `partials[i]`), not the scene.
         let rollouts = self.merge(partials)?;
         let rollout_seconds = partials.iter().map(|p| p.rollout_seconds).sum();
-        in_file(
+        let mut result = in_file(
             reason(&self.src, &self.scene, opts).and_then(|(reasoning, reasonable)| {
                 self.assemble(t0, &rollouts, rollout_seconds, reasoning, reasonable)
             }),
             &self.src,
-        )
+        )?;
+        // Shards simulate every candidate they hold.
+        result.params.search.exhaustive = true;
+        Ok(result)
     }
 
     /// Every candidate's rollout from `partials`, checked to belong to this query and to
@@ -594,6 +734,7 @@ impl Query {
         let Sampled {
             r_r,
             weights,
+            share,
             density,
             returned,
             modes,
@@ -627,6 +768,7 @@ impl Query {
                 stability: r.reward,
                 reasonableness: r_r[i],
                 weight: weights[i],
+                share: share[i],
                 density: density[i],
                 max_tilt_deg: r.max_tilt_deg,
                 max_drift: r.max_drift,
@@ -692,6 +834,9 @@ fn resolve_params(scene: &Params, opts: &VerifyOptions) -> Result<Params, SpotsE
     if let Some(c) = &opts.criterion {
         params.criterion = c.clone();
     }
+    if let Some(e) = opts.exhaustive {
+        params.search.exhaustive = e;
+    }
     Ok(params)
 }
 
@@ -715,6 +860,7 @@ fn fingerprint(src: &SceneSource, params: &Params, backend: &str) -> String {
 struct Sampled {
     r_r: Vec<f64>,
     weights: Vec<f64>,
+    share: Vec<f64>,
     density: Vec<f64>,
     returned: Vec<ReturnedCandidate>,
     modes: Vec<ReturnedCandidate>,
@@ -757,7 +903,9 @@ fn sample_stage(
         })
         .collect();
 
-    // rewards -> density
+    // rewards -> density. Each point stands for its share of the candidate grid (1 each
+    // when every candidate was simulated; see `refine::shares`).
+    let share = crate::refine::shares(cands, rollouts);
     let stable_idx: Vec<usize> = (0..cands.len()).filter(|&i| rollouts[i].stable).collect();
     let mut density = vec![0.0; cands.len()];
     let mut returned = Vec::new();
@@ -771,10 +919,10 @@ fn sample_stage(
             .iter()
             .map(|&i| rollouts[i].start.map_or(cands[i].point, |s| s.position))
             .collect();
-        let mut w: Vec<f64> = stable_idx.iter().map(|&i| weights[i]).collect();
+        let mut w: Vec<f64> = stable_idx.iter().map(|&i| weights[i] * share[i]).collect();
         if w.iter().all(|x| *x <= 0.0) {
             uniform_weights = true;
-            w = vec![1.0; w.len()];
+            w = stable_idx.iter().map(|&i| share[i]).collect();
         }
         let kde = WeightedKde::new(pts.clone(), w, params.kde_bandwidth)?;
         let dens: Vec<f64> = pts.par_iter().map(|p| kde.density(*p)).collect();
@@ -799,10 +947,11 @@ fn sample_stage(
                 eligible
                     .iter()
                     .map(|&k| {
+                        let i = stable_idx[k];
                         if uniform_weights {
-                            1.0
+                            share[i]
                         } else {
-                            weights[stable_idx[k]]
+                            weights[i] * share[i]
                         }
                     })
                     .collect(),
@@ -859,6 +1008,7 @@ fn sample_stage(
     Ok(Sampled {
         r_r,
         weights,
+        share,
         density,
         returned,
         modes,

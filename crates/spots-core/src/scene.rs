@@ -574,6 +574,9 @@ pub struct Params {
     /// strengths from 0.5 to 1.5 times `perturbation` (evenly spread). One that fails is
     /// dropped and the next draw is taken; `stats.confirmed` and `stats.dropped` count them.
     pub confirmations: usize,
+    /// Which candidates are simulated: coarse to fine (the default) or every one
+    /// (`exhaustive`). The rule: `docs/scene-format.md`, "Coarse to fine".
+    pub search: SearchParams,
     /// Solver and contact settings of the MuJoCo backend (the rapier backend ignores them).
     pub mujoco: MujocoParams,
 }
@@ -597,6 +600,7 @@ impl Default for Params {
             samples: 10,
             modes: 5,
             confirmations: 4,
+            search: SearchParams::default(),
             mujoco: MujocoParams::default(),
         }
     }
@@ -758,6 +762,44 @@ impl Default for Criterion {
         Criterion::PoseDrift {
             max_tilt_deg: default_max_tilt(),
             max_drift: default_max_drift(),
+        }
+    }
+}
+
+/// Which candidates are simulated. Coarse to fine (the default) simulates a coarse subset,
+/// then the neighbours of the candidates the density draws, round after round, until the
+/// draws land where every neighbour has been simulated. A candidate left out is reported as
+/// `skipped`: it gets no verdict, no density and is never returned. Distances are in
+/// *pitches*: the median distance between a placed candidate and its nearest neighbour of
+/// the same orientation and yaw (0.012 m for `"spacing": 0.012`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SearchParams {
+    /// Simulate every placed candidate, as SPOTS did before coarse to fine (default false).
+    pub exhaustive: bool,
+    /// Spacing of the coarse pass in pitches (default 2.5, in [1, 16]): in candidate order,
+    /// a placed candidate joins it unless one already in it, of the same orientation and
+    /// yaw, is nearer than this (2.5: every third row and column of a square grid).
+    pub coarse: f64,
+    /// Neighbourhood radius in pitches (default 1, in [0, 16]): a coarse candidate that the
+    /// density draws (as a returned sample or a mode) has every placed candidate of its
+    /// orientation and yaw within this distance simulated (1: its four grid neighbours).
+    pub refine: f64,
+    /// The most refinement rounds (default 8, at most 64); each round simulates the new
+    /// neighbourhoods of one set of draws.
+    pub rounds: usize,
+    /// Queries with fewer placed candidates than this are simulated whole (default 64).
+    pub min_candidates: usize,
+}
+
+impl Default for SearchParams {
+    fn default() -> Self {
+        Self {
+            exhaustive: false,
+            coarse: 2.5,
+            refine: 1.0,
+            rounds: 8,
+            min_candidates: 64,
         }
     }
 }

@@ -42,6 +42,9 @@ pub enum EndReason {
     NoSupport,
     /// Unstable: the simulation produced non-finite values.
     Diverged,
+    /// Not simulated: placed, but coarse to fine did not need it (`params.search`). It has
+    /// no verdict and is never returned.
+    Skipped,
 }
 
 impl EndReason {

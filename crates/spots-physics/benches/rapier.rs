@@ -1,5 +1,7 @@
-//! Rapier backend benchmarks: rollouts per second, and the full `verify` of the shipped
-//! `dish_rack_medium` scene (600 candidates).
+//! Rapier backend benchmarks: rollouts per second, the full `verify` of the shipped
+//! `dish_rack_medium` scene (600 candidates), and coarse to fine against every candidate
+//! (`search/{rack}/coarse_to_fine` against `search/{rack}/exhaustive`, no reasoner, on the
+//! three shipped dish racks; the baseline is the exhaustive run of the same rack).
 //!
 //! `cargo bench -p spots-physics --bench rapier`
 
@@ -63,6 +65,33 @@ fn bench(c: &mut Criterion) {
             .expect("verify")
         })
     });
+    g.finish();
+
+    let mut g = c.benchmark_group("search");
+    g.sample_size(10);
+    for rack in ["small", "medium", "large"] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../assets/scenes/dish_rack_{rack}.json"));
+        let src = spots_core::load_scene(&p).expect("scene");
+        for (name, exhaustive) in [("exhaustive", true), ("coarse_to_fine", false)] {
+            let opts = VerifyOptions {
+                exhaustive: Some(exhaustive),
+                ..VerifyOptions::default()
+            };
+            let run = spots_core::verify(&src, &RapierBackend::default(), &opts, &|_| {})
+                .expect("verify");
+            eprintln!(
+                "search/{rack}/{name}: {} of {} candidates simulated",
+                run.result.stats.simulated, run.result.stats.tested
+            );
+            g.bench_function(format!("{rack}/{name}"), |b| {
+                b.iter(|| {
+                    spots_core::verify(&src, &RapierBackend::default(), &opts, &|_| {})
+                        .expect("verify")
+                })
+            });
+        }
+    }
     g.finish();
 }
 

@@ -1,5 +1,5 @@
 //! Shards compose exactly: for 1, 2 and 7 shards, on two scenes and both backends, the
-//! combined result equals a single `verify`, apart from timing statistics; partials
+//! combined result equals a single exhaustive `verify`, apart from timing statistics; partials
 //! survive a JSON round trip bit for bit; and partials that do not make up one query are
 //! refused with the field named.
 
@@ -38,8 +38,10 @@ fn comparable(r: &spots_core::VerifyResult) -> serde_json::Value {
 
 #[test]
 fn any_sharding_gives_the_single_verify_result() {
+    // Shards simulate every candidate: they equal an exhaustive verify.
     let opts = VerifyOptions {
         seed: Some(3),
+        exhaustive: Some(true),
         ..VerifyOptions::default()
     };
     let scenes = [

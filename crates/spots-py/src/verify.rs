@@ -35,6 +35,7 @@ impl Call {
         instruction: Option<String>,
         record: Option<PathBuf>,
         llm: (Option<f64>, Option<f64>),
+        exhaustive: Option<bool>,
     ) -> Result<Self, Failure> {
         check_threads(threads)?;
         if samples == Some(0) {
@@ -51,6 +52,7 @@ impl Call {
                 seed,
                 samples,
                 instruction,
+                exhaustive,
                 ..VerifyOptions::default()
             },
             record,
@@ -140,7 +142,7 @@ pub(crate) fn warn_if_capped(py: Python<'_>, threads: Option<usize>) -> PyResult
 
 /// Runs a query on a scene file (format v1). Errors name the file and the field.
 #[pyfunction]
-#[pyo3(signature = (path, *, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None, progress=None))]
+#[pyo3(signature = (path, *, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None, progress=None, exhaustive=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_file(
     py: Python<'_>,
@@ -155,6 +157,7 @@ pub fn verify_file(
     llm_timeout: Option<f64>,
     llm_budget: Option<f64>,
     progress: Option<Py<PyAny>>,
+    exhaustive: Option<bool>,
 ) -> PyResult<VerifyResult> {
     warn_if_capped(py, threads)?;
     let call = Call::new(
@@ -166,6 +169,7 @@ pub fn verify_file(
         instruction,
         record,
         (llm_timeout, llm_budget),
+        exhaustive,
     )
     .map_err(|e| e.into_pyerr(py))?;
     let result = interruptible(py, progress, move |counts, cancel| {
@@ -177,7 +181,7 @@ pub fn verify_file(
 /// Runs a query on a scene given as JSON text; relative mesh and URDF paths resolve
 /// against `base_dir`.
 #[pyfunction]
-#[pyo3(signature = (text, *, base_dir, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None, progress=None))]
+#[pyo3(signature = (text, *, base_dir, backend="rapier", reasoner=None, seed=None, threads=None, samples=None, instruction=None, record=None, llm_timeout=None, llm_budget=None, progress=None, exhaustive=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_json(
     py: Python<'_>,
@@ -193,6 +197,7 @@ pub fn verify_json(
     llm_timeout: Option<f64>,
     llm_budget: Option<f64>,
     progress: Option<Py<PyAny>>,
+    exhaustive: Option<bool>,
 ) -> PyResult<VerifyResult> {
     warn_if_capped(py, threads)?;
     let call = Call::new(
@@ -204,6 +209,7 @@ pub fn verify_json(
         instruction,
         record,
         (llm_timeout, llm_budget),
+        exhaustive,
     )
     .map_err(|e| e.into_pyerr(py))?;
     let result = interruptible(py, progress, move |counts, cancel| {

@@ -376,11 +376,12 @@ pub fn end_code(e: EndReason) -> u8 {
         EndReason::Blocked => 7,
         EndReason::NoSupport => 8,
         EndReason::Diverged => 9,
+        EndReason::Skipped => 10,
     }
 }
 
 /// Every end reason, in code order.
-pub const END_REASONS: [EndReason; 10] = [
+pub const END_REASONS: [EndReason; 11] = [
     EndReason::AtRest,
     EndReason::Horizon,
     EndReason::Tilted,
@@ -391,6 +392,7 @@ pub const END_REASONS: [EndReason; 10] = [
     EndReason::Blocked,
     EndReason::NoSupport,
     EndReason::Diverged,
+    EndReason::Skipped,
 ];
 
 fn end_codes() -> String {
