@@ -762,7 +762,9 @@ fn exhaustive_simulates_every_placed_candidate_and_says_so() {
     let scene = "assets/scenes/dish_rack_small.json";
     let fine = verify_json(scene, &["--reasoner", "none"]);
     let full = verify_json(scene, &["--reasoner", "none", "--exhaustive"]);
-    let skipped = fine["stats"]["ends"]["skipped"].as_u64().expect("some skipped");
+    let skipped = fine["stats"]["ends"]["skipped"]
+        .as_u64()
+        .expect("some skipped");
     assert!(full["stats"]["ends"].get("skipped").is_none());
     assert_eq!(full["params"]["search"]["exhaustive"], true);
     assert_eq!(fine["params"]["search"]["exhaustive"], false);

@@ -4,9 +4,11 @@
 //!   the density restricted to the reasoner's receptacle).
 //! * **`spots_paper` criterion**: the same pipeline with the paper's eq. 1 and 2 in place of
 //!   the default criterion (its own rollouts: the criterion decides when a rollout stops).
-//! * **stability only**: reasoning off, beta = 1. Its candidates, placements and rollouts are
-//!   exactly SPOTS's (same scene, seed and criterion), so it reuses them and only redoes the
-//!   density with its own weights ([`spots_core::pipeline::resample`]).
+//! * **stability only**: reasoning off, beta = 1. With `exhaustive`, its candidates,
+//!   placements and rollouts are exactly SPOTS's (same scene, seed and criterion), so it
+//!   reuses them and only redoes the density with its own weights
+//!   ([`spots_core::pipeline::resample`]). Coarse to fine refines where the reasoner's
+//!   receptacle draws, so there it is a run of its own.
 //! * **reasoning only**: no physics filter: candidates placed by the same shape cast, drawn
 //!   uniformly among those the reasoner's receptacle claims (`r_r = 1`).
 //! * **geometric sampler**: what pybullet-planning's `sample_placement` and robosuite's
@@ -188,8 +190,8 @@ pub struct PipelineRuns {
     pub stability_only: Outcome,
 }
 
-/// Runs SPOTS, and stability only on SPOTS's rollouts; `exhaustive` simulates every
-/// candidate instead of coarse to fine.
+/// Runs SPOTS, and stability only; `exhaustive` simulates every candidate instead of coarse
+/// to fine, and then stability only reuses SPOTS's rollouts.
 ///
 /// # Errors
 /// Scene, backend or density errors.
@@ -217,17 +219,35 @@ pub fn spots_and_stability_only(
         tokens: tokens(decision, llm),
         proposals: proposals(&run.result),
     };
-    // Stability only: the same candidates, placements and rollouts (nothing about them
-    // depends on r_r or beta), new weights. On its own it would cost the same verify run
-    // without the reasoner: candidates, rollouts and one density stage over the same stable
-    // points.
-    let stab = spots_core::pipeline::resample(&run, backend, 1.0, None)?;
-    let stability_only = Outcome {
-        method: Method::StabilityOnly,
-        seconds: verify_seconds,
-        tested: stab.stats.simulated,
-        tokens: None,
-        proposals: proposals(&stab),
+    let stability_only = if exhaustive {
+        // The same candidates, placements and rollouts (nothing about them depends on r_r
+        // or beta), new weights. On its own it would cost the same verify run without the
+        // reasoner: candidates, rollouts and one density stage over the same stable points.
+        let stab = spots_core::pipeline::resample(&run, backend, 1.0, None)?;
+        Outcome {
+            method: Method::StabilityOnly,
+            seconds: verify_seconds,
+            tested: stab.stats.simulated,
+            tokens: None,
+            proposals: proposals(&stab),
+        }
+    } else {
+        // Coarse to fine chose SPOTS's rollouts by where its receptacle draws: its own run.
+        let opts = VerifyOptions {
+            samples: Some(samples),
+            beta: Some(1.0),
+            exhaustive: Some(false),
+            ..VerifyOptions::default()
+        };
+        let t = Instant::now();
+        let stab = spots_core::verify(src, backend, &opts, &|_| {})?;
+        Outcome {
+            method: Method::StabilityOnly,
+            seconds: t.elapsed().as_secs_f64(),
+            tested: stab.result.stats.simulated,
+            tokens: None,
+            proposals: proposals(&stab.result),
+        }
     };
     Ok(PipelineRuns {
         run,
@@ -467,6 +487,7 @@ mod tests {
         let opts = VerifyOptions {
             samples: Some(10),
             reasonable: Some(region.clone()),
+            exhaustive: Some(true),
             ..VerifyOptions::default()
         };
         let run = spots_core::verify(src, &backend, &opts, &|_| {}).expect("spots");
@@ -483,6 +504,7 @@ mod tests {
             &VerifyOptions {
                 samples: Some(10),
                 beta: Some(1.0),
+                exhaustive: Some(true),
                 ..VerifyOptions::default()
             },
             &|_| {},

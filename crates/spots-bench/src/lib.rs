@@ -187,8 +187,7 @@ fn run_trial(cfg: &TableConfig<'_>, trial: &Trial) -> Result<TrialRecord, BenchE
         cfg.llm,
         cfg.exhaustive,
     )?;
-    let paper =
-        baselines::spots_paper(src, cfg.backend, cfg.samples, d, cfg.llm, cfg.exhaustive)?;
+    let paper = baselines::spots_paper(src, cfg.backend, cfg.samples, d, cfg.llm, cfg.exhaustive)?;
     let ro = baselines::reasoning_only(
         src,
         &prepared,

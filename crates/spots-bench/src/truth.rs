@@ -1115,7 +1115,11 @@ pub fn run(
 pub fn run_case(c: &Case, backends: &[&dyn PhysicsBackend]) -> Result<CaseRecord, BenchError> {
     let mut verdicts = Vec::new();
     for b in backends {
-        let run = spots_core::verify(&c.source, *b, &Default::default(), &|_| {})?;
+        let opts = spots_core::pipeline::VerifyOptions {
+            exhaustive: Some(true),
+            ..Default::default()
+        };
+        let run = spots_core::verify(&c.source, *b, &opts, &|_| {})?;
         let t = run
             .result
             .tested

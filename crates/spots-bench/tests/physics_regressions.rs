@@ -25,7 +25,12 @@ fn verdicts(
     let path = dir.join("scene.json");
     std::fs::write(&path, scene.to_string()).expect("write scene");
     let src = spots_core::load_scene(&path).expect("scene loads");
-    let run = spots_core::verify(&src, backend, &Default::default(), &|_| {}).expect("verify");
+    // Every candidate's verdict is checked: exhaustive, not coarse to fine.
+    let opts = spots_core::pipeline::VerifyOptions {
+        exhaustive: Some(true),
+        ..Default::default()
+    };
+    let run = spots_core::verify(&src, backend, &opts, &|_| {}).expect("verify");
     run.result
         .tested
         .iter()

@@ -124,8 +124,10 @@ pub fn run(a: &CompareArgs) -> Result<(), CliError> {
         })
         .collect::<Result<Vec<_>, _>>()?;
     let pool = crate::worker_pool(a.threads)?;
+    // Every candidate on both engines: coarse to fine would simulate different subsets.
     let opts = VerifyOptions {
         seed: a.seed,
+        exhaustive: Some(true),
         ..VerifyOptions::default()
     };
     let mut cases = Vec::new();

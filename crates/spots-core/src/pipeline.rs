@@ -1067,10 +1067,12 @@ fn confirm_batch(
 /// Draws the samples again from a finished run's rollouts, with another `beta` and another
 /// reasonable receptacle (`None`: `r_r = 0` everywhere), re-simulating none of them: only
 /// the confirmation rollouts of the newly drawn poses run, on `backend` (the run's own).
-/// Candidates, placements and rollouts do not depend on either, so this is exactly what
-/// [`verify`] returns for the same scene and options with that `beta` and receptacle given
-/// through [`VerifyOptions::reasonable`] (a benchmark uses it to measure "stability only" on
-/// the very rollouts of the full method). `stats` still describe the original run's
+/// For an exhaustive run ([`VerifyOptions::exhaustive`]) candidates, placements and rollouts
+/// do not depend on either, so this is exactly what [`verify`] returns for the same scene and
+/// options with that `beta` and receptacle given through [`VerifyOptions::reasonable`] (a
+/// benchmark uses it to measure "stability only" on the very rollouts of the full method).
+/// After coarse to fine it draws from the simulated candidates only, which were refined where
+/// the original receptacle draws. `stats` still describe the original run's
 /// simulation and timing, apart from `confirmed` and `dropped`; `reasoning` is `None`.
 ///
 /// # Errors

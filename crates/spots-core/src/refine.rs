@@ -268,11 +268,19 @@ mod tests {
         assert!((nb.pitch(0) - 0.012).abs() < 1e-12);
         let coarse = nb.coarse(&c, 2.0);
         assert_eq!(coarse.len(), 25);
-        assert!(coarse.iter().all(|&i| (i / 10) % 2 == 0 && (i % 10) % 2 == 0));
+        assert!(
+            coarse
+                .iter()
+                .all(|&i| (i / 10) % 2 == 0 && (i % 10) % 2 == 0)
+        );
         // 2.5 (the default): every third; 1: every candidate.
         let third = nb.coarse(&c, 2.5);
         assert_eq!(third.len(), 16);
-        assert!(third.iter().all(|&i| (i / 10) % 3 == 0 && (i % 10) % 3 == 0));
+        assert!(
+            third
+                .iter()
+                .all(|&i| (i / 10) % 3 == 0 && (i % 10) % 3 == 0)
+        );
         assert_eq!(nb.coarse(&c, 1.0).len(), 100);
     }
 
@@ -315,9 +323,7 @@ mod tests {
         assert_eq!(s[1], 0.0);
         assert!(s[0] > s[15]);
         // Nothing skipped: all ones.
-        let all: Vec<Rollout> = (0..c.len())
-            .map(|_| r[0].clone())
-            .collect();
+        let all: Vec<Rollout> = (0..c.len()).map(|_| r[0].clone()).collect();
         assert!(shares(&c, &all).iter().all(|x| *x == 1.0));
     }
 }

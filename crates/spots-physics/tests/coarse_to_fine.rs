@@ -67,12 +67,19 @@ fn a_dish_rack_needs_at_most_half_the_rollouts_and_returns_only_simulated_poses(
         },
         2,
     );
-    assert_eq!(placed(&fine), placed(&all), "placement does not depend on it");
+    assert_eq!(
+        placed(&fine),
+        placed(&all),
+        "placement does not depend on it"
+    );
     assert_eq!(skipped(&all), 0);
     assert_eq!(all.result.stats.simulated, placed(&all));
     assert!(all.result.params.search.exhaustive);
     let (s, n) = (fine.result.stats.simulated, placed(&fine));
-    assert!(2 * s <= n, "coarse to fine simulated {s} of {n} placed candidates");
+    assert!(
+        2 * s <= n,
+        "coarse to fine simulated {s} of {n} placed candidates"
+    );
     assert_eq!(s + skipped(&fine), n);
     assert!(!fine.result.params.search.exhaustive);
     assert_eq!(fine.result.candidates.len(), 10);
@@ -81,7 +88,12 @@ fn a_dish_rack_needs_at_most_half_the_rollouts_and_returns_only_simulated_poses(
         assert!(t.stable && t.end.is_stable() && t.start.is_some(), "{c:?}");
         assert_eq!(fine.rollouts[c.index].end, t.end);
     }
-    for t in fine.result.tested.iter().filter(|t| t.end == EndReason::Skipped) {
+    for t in fine
+        .result
+        .tested
+        .iter()
+        .filter(|t| t.end == EndReason::Skipped)
+    {
         assert!(!t.stable && t.start.is_none() && t.steps == 0);
         assert_eq!((t.density, t.weight), (0.0, 0.0));
     }

@@ -683,7 +683,7 @@ mod tests {
     fn end_codes_cover_every_reason_once() {
         let mut codes: Vec<u8> = END_REASONS.iter().map(|e| end_code(*e)).collect();
         codes.dedup();
-        assert_eq!(codes, (0..10).collect::<Vec<u8>>());
+        assert_eq!(codes, (0..11).collect::<Vec<u8>>());
         assert!(end_codes().starts_with("0=at_rest,1=horizon,2=tilted"));
     }
 }
