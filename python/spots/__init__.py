@@ -125,7 +125,9 @@ def verify(
             included (overrides ``SPOTS_LLM_BUDGET``, default 90, at most 3600).
 
         progress: ``progress(done, total)``, called from this thread with the rollouts
-            finished and the rollouts in all, at most every 20 ms and once at the end
+            finished and the rollouts in all (a candidate that cannot be placed counts as
+            one; coarse to fine raises ``total`` as it plans more, and never counts the
+            candidates it skips), at most every 20 ms and once at the end
             (:func:`tqdm_progress` adapts a tqdm bar). An exception it raises stops the run
             and is re-raised.
 

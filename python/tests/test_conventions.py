@@ -186,7 +186,9 @@ def test_progress_reports_every_rollout_and_drives_tqdm() -> None:
     assert dones == sorted(dones)
     total = calls[-1][1]
     assert calls[-1] == (total, total)
-    assert total == r.stats["tested"]  # one step per candidate, simulated or not
+    # One step per candidate with a verdict, simulated or not; coarse to fine skips some.
+    assert total == r.stats["tested"] - r.stats["ends"].get("skipped", 0)
+    assert total > r.stats["simulated"]  # the candidates that cannot be placed count too
     from tqdm import tqdm
 
     with tqdm(disable=False, file=open(os.devnull, "w")) as bar:

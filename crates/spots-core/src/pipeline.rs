@@ -434,7 +434,13 @@ impl Query {
         let skipped = |r: &[Rollout]| -> Vec<usize> {
             (0..n).filter(|&i| r[i].end == EndReason::Skipped).collect()
         };
-        let mut planned = 0;
+        // Progress counts every candidate that gets a verdict, as `exhaustive` does: the
+        // ones that cannot be placed at once, the simulated ones as they are planned.
+        let mut planned = placed.iter().filter(|p| !**p).count();
+        progress(ProgressEvent::Candidates(planned));
+        for _ in 0..planned {
+            progress(ProgressEvent::RolloutDone);
+        }
         let mut run = |idx: &[usize], rollouts: &mut Vec<Rollout>| -> Result<(), SpotsError> {
             if idx.is_empty() {
                 return Ok(());
@@ -1245,7 +1251,9 @@ fn returned_candidate(
 /// Progress events for a progress bar.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ProgressEvent {
-    /// The candidate set has this many candidates.
+    /// This many candidates get a verdict (rollout or placement) in all, so far: every
+    /// candidate when `exhaustive`; coarse to fine raises it as its rounds plan more
+    /// rollouts, and skipped candidates never count.
     Candidates(usize),
     /// One more rollout finished.
     RolloutDone,
