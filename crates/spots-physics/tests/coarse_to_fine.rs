@@ -4,6 +4,9 @@
 //! reasonable receptacle the coarse pass stepped over is filled in; and a scene with nothing
 //! stable is simulated whole, so "nothing stable" is never the coarse pass's guess.
 
+mod common;
+use common::comparable;
+
 use std::path::{Path, PathBuf};
 
 use spots_core::pipeline::{VerifyOptions, VerifyRun};
@@ -38,21 +41,6 @@ fn skipped(r: &VerifyRun) -> usize {
         .iter()
         .filter(|t| t.end == EndReason::Skipped)
         .count()
-}
-
-/// The result as JSON without the timing statistics and the thread count.
-fn comparable(r: &spots_core::VerifyResult) -> serde_json::Value {
-    let mut v = serde_json::to_value(r).expect("serializes");
-    let stats = v["stats"].as_object_mut().expect("stats");
-    for k in [
-        "wall_seconds",
-        "rollout_seconds",
-        "rollouts_per_second",
-        "threads",
-    ] {
-        stats.remove(k).expect("timing field");
-    }
-    v
 }
 
 #[test]

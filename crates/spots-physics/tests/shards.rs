@@ -3,6 +3,9 @@
 //! survive a JSON round trip bit for bit; and partials that do not make up one query are
 //! refused with the field named.
 
+mod common;
+use common::comparable;
+
 use std::path::{Path, PathBuf};
 
 use spots_core::physics::PhysicsBackend;
@@ -18,22 +21,6 @@ fn backends() -> Vec<Box<dyn PhysicsBackend>> {
         .into_iter()
         .map(|n| spots_physics::backend_by_name(n).expect("listed backend"))
         .collect()
-}
-
-/// The result as JSON without what depends on the machine and the split: wall times and
-/// the thread count.
-fn comparable(r: &spots_core::VerifyResult) -> serde_json::Value {
-    let mut v = serde_json::to_value(r).expect("serializes");
-    let stats = v["stats"].as_object_mut().expect("stats");
-    for k in [
-        "wall_seconds",
-        "rollout_seconds",
-        "rollouts_per_second",
-        "threads",
-    ] {
-        stats.remove(k).expect("timing field");
-    }
-    v
 }
 
 #[test]
