@@ -105,6 +105,14 @@ fn quick_bench_reports_finite_rates_and_verified_poses() {
                 recs.contains(&truth),
                 "{name}: truth {truth} not among {recs:?}"
             );
+            // The generator's scenes have one clear answer, so the embedded reasoner must
+            // find it: a plate "fitting what the table holds" because the rack stands on it
+            // went unseen here while Rea. S/R still read 1.00.
+            assert_eq!(
+                t["reasoning"]["chosen"], truth,
+                "{name}: the reasoner chose {} ({})",
+                t["reasoning"]["chosen"], t["reasoning"]["rationale"]
+            );
             for m in t["methods"].as_array().expect("methods") {
                 let verifies = ["spots", "spots_paper", "stability_only"]
                     .contains(&m["method"].as_str().expect("method"));

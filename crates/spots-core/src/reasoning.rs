@@ -36,7 +36,8 @@ pub struct ReceptacleInfo {
     pub label: String,
     /// Attributes.
     pub attributes: BTreeMap<String, String>,
-    /// The objects resting in or on it.
+    /// The objects resting in or on it, receptacles excepted (they are choices, not
+    /// examples).
     pub contents: Vec<ObjectInfo>,
 }
 
@@ -97,12 +98,20 @@ pub fn receptacles(
     prepared: &PreparedScene,
 ) -> Vec<(ReceptacleInfo, Reasonableness)> {
     // Every labelled environment body's world AABB, to find contents (an object without a
-    // label says nothing about what belongs where).
+    // label says nothing about what belongs where). A receptacle is never another's
+    // content: a dish rack on a table is where plates may go instead, not an example of
+    // what the table holds.
+    let is_receptacle = |name: &str| {
+        scene
+            .objects
+            .iter()
+            .any(|o| o.name == name && (o.receptacle || !o.regions.is_empty()))
+    };
     let bodies: Vec<(&str, ObjectInfo, parry3d::bounding_volume::Aabb)> = prepared
         .fixed
         .iter()
         .chain(&prepared.loose)
-        .filter(|b| !b.label.trim().is_empty())
+        .filter(|b| !b.label.trim().is_empty() && !is_receptacle(&b.name))
         .map(|b| {
             let shape = parry_compound(&b.parts);
             (
@@ -188,4 +197,47 @@ pub fn receptacles(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_receptacle_on_another_is_a_choice_not_its_content() {
+        let scene = crate::load::parse_scene(
+            r#"{"version": 1, "objects": [
+              {"name": "table", "label": "table", "fixed": true, "receptacle": true,
+               "pose": {"position": [0, 0, 0.35]},
+               "geometry": {"type": "box", "size": [1.0, 0.8, 0.7]}},
+              {"name": "rack", "label": "dish rack", "fixed": true, "receptacle": true,
+               "pose": {"position": [-0.2, 0, 0.75]},
+               "geometry": {"type": "box", "size": [0.3, 0.3, 0.1]}},
+              {"name": "shelf", "label": "shelf", "fixed": true,
+               "pose": {"position": [0.3, 0, 0.8]},
+               "geometry": {"type": "box", "size": [0.2, 0.2, 0.2]},
+               "regions": [{"name": "tier", "label": "tier", "size": [0.2, 0.2, 0.1],
+                            "pose": {"position": [0, 0, 0.15]}}]},
+              {"name": "cup", "label": "cup", "fixed": true,
+               "pose": {"position": [0.1, 0.3, 0.75]},
+               "geometry": {"type": "box", "size": [0.05, 0.05, 0.1]}}],
+             "target": {"geometry": {"type": "box", "size": [0.05, 0.05, 0.05]},
+                        "orientations": [{}]},
+             "candidates": {"points": [[0, 0.3, 0.8]]}}"#,
+        )
+        .expect("scene parses");
+        let src = crate::load::from_scene(scene, ".").expect("scene is valid");
+        let prepared = PreparedScene::new(&src).expect("prepared");
+        let recs = receptacles(&src.scene, &prepared);
+        let contents = |name: &str| -> Vec<String> {
+            recs.iter()
+                .find(|(i, _)| i.name == name)
+                .map(|(i, _)| i.contents.iter().map(|o| o.label.clone()).collect())
+                .expect("receptacle")
+        };
+        // The cup is the table's only example: the rack and the shelf are destinations.
+        assert_eq!(contents("table"), vec!["cup".to_owned()]);
+        assert!(contents("rack").is_empty());
+        assert!(contents("tier").is_empty());
+    }
 }

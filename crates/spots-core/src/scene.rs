@@ -288,7 +288,8 @@ fn default_true() -> bool {
 
 /// A named box region of an object that is a receptacle (e.g. one tier of a shelf).
 ///
-/// Its contents are found geometrically: the objects whose centre lies inside the box.
+/// Its contents are found geometrically: the objects whose centre lies inside the box,
+/// other receptacles (objects with `receptacle` or `regions`) excepted.
 /// For `r_r`, a candidate point counts as in the region when it lies inside the box grown
 /// horizontally by `params.receptacle_radius` (points on the region's floor count).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
