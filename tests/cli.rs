@@ -374,19 +374,30 @@ fn schema_is_up_to_date() {
 
 #[test]
 fn embed_example_runs() {
-    let o = Command::new(env!("CARGO"))
-        .args([
-            "run",
-            "--quiet",
-            "--release",
-            "-p",
-            "spots-physics",
-            "--example",
-            "embed",
-        ])
-        .current_dir(root())
-        .output()
-        .expect("cargo runs");
+    // `cargo test --workspace` builds the workspace's examples beside this binary; a run
+    // of this crate's tests alone builds it first. Running the binary itself keeps a nested
+    // cargo (and its rustc probes, cached in the target directory) out of the test.
+    let exe = Path::new(env!("CARGO_BIN_EXE_spots-cli"))
+        .parent()
+        .expect("target dir")
+        .join("examples/embed");
+    if !exe.is_file() {
+        let b = Command::new(env!("CARGO"))
+            .args([
+                "build",
+                "--quiet",
+                "--release",
+                "-p",
+                "spots-physics",
+                "--example",
+                "embed",
+            ])
+            .current_dir(root())
+            .output()
+            .expect("cargo runs");
+        assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    }
+    let o = Command::new(&exe).output().expect("the example runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("stable"));
 }
