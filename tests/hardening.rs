@@ -188,6 +188,24 @@ fn sizes_steps_and_counts_past_the_limits_are_bad_input() {
         "60",
     );
     bad(
+        "search.coarse 0.5",
+        &with(|s| s["params"]["search"] = json!({"coarse": 0.5})),
+        "params.search.coarse",
+        "[1, 16]",
+    );
+    bad(
+        "search.refine 1e9",
+        &with(|s| s["params"]["search"] = json!({"refine": 1e9})),
+        "params.search.refine",
+        "[0, 16]",
+    );
+    bad(
+        "search.rounds 2^32-1",
+        &with(|s| s["params"]["search"] = json!({"rounds": 4294967295u64})),
+        "params.search.rounds",
+        "64",
+    );
+    bad(
         "kicks 2^32-1",
         &with(|s| s["params"]["perturbation"] = json!({"kicks": 4294967295u64})),
         "params.perturbation.kicks",
