@@ -128,7 +128,7 @@ fn kicks_on_stream(seed: u64, stream: u64, p: &Params, sched: &Schedule) -> Vec<
     let span = sched.perturb_samples / 2;
     (0..n)
         .map(|k| Kick {
-            at_sample: if n > 1 { k * span / (n - 1).max(1) } else { 0 },
+            at_sample: kick_sample(k, n, span),
             dv: unit(&mut rng) * p.perturbation.linear,
             dw: unit(&mut rng) * p.perturbation.angular,
         })
@@ -136,20 +136,37 @@ fn kicks_on_stream(seed: u64, stream: u64, p: &Params, sched: &Schedule) -> Vec<
 }
 
 fn unit(rng: &mut ChaCha8Rng) -> DVec3 {
-    // Gaussian components give a uniform direction on the sphere (Box-Muller).
+    // Gaussian components give a uniform direction on the sphere.
     loop {
-        let mut g = [0.0; 3];
-        for x in &mut g {
-            let u1: f64 = rng.random::<f64>().max(1e-300);
-            let u2: f64 = rng.random::<f64>();
-            *x = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
-        }
-        let v = DVec3::from_array(g);
+        let v = DVec3::new(gaussian(rng), gaussian(rng), gaussian(rng));
         let l = v.length();
         if l > 1e-9 {
             return v / l;
         }
     }
+}
+
+/// A uniformly random rotation: four Gaussian components, normalised.
+fn frame(rng: &mut ChaCha8Rng) -> crate::math::DQuat {
+    loop {
+        let g = [gaussian(rng), gaussian(rng), gaussian(rng), gaussian(rng)];
+        let q = crate::math::DQuat::from_xyzw(g[1], g[2], g[3], g[0]);
+        if q.length() > 1e-9 {
+            return q.normalize();
+        }
+    }
+}
+
+/// A standard normal draw (Box-Muller).
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.random::<f64>().max(1e-300);
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// Sample index of kick `k` of `n`, spread evenly over `span` samples.
+fn kick_sample(k: usize, n: usize, span: usize) -> usize {
+    if n > 1 { k * span / (n - 1) } else { 0 }
 }
 
 /// Simulates one placed candidate on `sim`.
@@ -253,8 +270,14 @@ pub fn confirmation_scale(j: usize, n: usize) -> f64 {
 }
 
 /// The kicks of confirmation `j` of candidate `index`: the same schedule as its first
-/// rollout, directions from a stream of their own, strengths scaled by
-/// [`confirmation_scale`].
+/// rollout, strengths scaled by [`confirmation_scale`], and directions that cover the
+/// sphere instead of drawing each one alone. Confirmations come in antithetic pairs: `2m`
+/// and `2m + 1` draw one pair of random frames from a stream of their own (independent of
+/// the first rollout's), and `2m + 1` kicks exactly opposite to `2m`. Within a rollout, the
+/// linear kicks go along the first frame's axes in turn, and the angular kicks about the
+/// second frame's (one axis on), so three kicks probe three orthogonal directions. Random
+/// directions drawn alone can all miss the one direction a pose is weak in (a plate that
+/// rolls along its slot).
 pub fn confirmation_kicks(
     seed: u64,
     index: usize,
@@ -262,15 +285,23 @@ pub fn confirmation_kicks(
     p: &Params,
     sched: &Schedule,
 ) -> Vec<Kick> {
+    const AXES: [DVec3; 3] = [DVec3::X, DVec3::Y, DVec3::Z];
     // Streams of confirmations start above every candidate index (at most 2^40).
-    let stream = index as u64 | ((j as u64 + 1) << 40);
-    let scale = confirmation_scale(j, p.confirmations);
-    let mut k = kicks_on_stream(seed, stream, p, sched);
-    for kick in &mut k {
-        kick.dv *= scale;
-        kick.dw *= scale;
-    }
-    k
+    let stream = index as u64 | ((j as u64 / 2 + 1) << 40);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    let (fv, fw) = (frame(&mut rng), frame(&mut rng));
+    let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+    let scale = sign * confirmation_scale(j, p.confirmations);
+    let n = p.perturbation.kicks as usize;
+    let span = sched.perturb_samples / 2;
+    (0..n)
+        .map(|k| Kick {
+            at_sample: kick_sample(k, n, span),
+            dv: fv * AXES[k % 3] * (scale * p.perturbation.linear),
+            dw: fw * AXES[(k + 1) % 3] * (scale * p.perturbation.angular),
+        })
+        .collect()
 }
 
 /// Runs the `params.confirmations` confirmation rollouts of each `(index, start)`, fanned out
@@ -349,4 +380,69 @@ pub fn run_all(
             },
         )
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setup() -> (Params, Schedule) {
+        let p = Params::default();
+        let sched = Schedule::new(1.0 / 240.0, &p);
+        (p, sched)
+    }
+
+    #[test]
+    fn confirmation_pairs_kick_exactly_opposite_ways() {
+        let (p, sched) = setup();
+        for j in (0..p.confirmations).step_by(2) {
+            let a = confirmation_kicks(7, 12, j, &p, &sched);
+            let b = confirmation_kicks(7, 12, j + 1, &p, &sched);
+            let ratio =
+                confirmation_scale(j + 1, p.confirmations) / confirmation_scale(j, p.confirmations);
+            for (ka, kb) in a.iter().zip(&b) {
+                assert_eq!(ka.at_sample, kb.at_sample);
+                assert!((ka.dv * ratio + kb.dv).length() < 1e-12, "{ka:?} {kb:?}");
+                assert!((ka.dw * ratio + kb.dw).length() < 1e-12, "{ka:?} {kb:?}");
+            }
+        }
+        // Another pair draws other frames.
+        let a = confirmation_kicks(7, 12, 0, &p, &sched);
+        let c = confirmation_kicks(7, 12, 2, &p, &sched);
+        assert!(a[0].dv.normalize().dot(c[0].dv.normalize()).abs() < 0.999);
+    }
+
+    #[test]
+    fn three_confirmation_kicks_probe_orthogonal_directions() {
+        let (mut p, sched) = setup();
+        p.perturbation.kicks = 3;
+        for index in 0..20 {
+            let k = confirmation_kicks(3, index, 1, &p, &sched);
+            for (a, b) in [(0, 1), (1, 2), (0, 2)] {
+                assert!(k[a].dv.dot(k[b].dv).abs() < 1e-12);
+                assert!(k[a].dw.dot(k[b].dw).abs() < 1e-12);
+            }
+            let s = confirmation_scale(1, p.confirmations);
+            for kick in &k {
+                assert!((kick.dv.length() - s * p.perturbation.linear).abs() < 1e-12);
+                assert!((kick.dw.length() - s * p.perturbation.angular).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn confirmation_kicks_are_seeded_and_independent_of_the_first_rollout() {
+        let (p, sched) = setup();
+        assert_eq!(
+            confirmation_kicks(5, 40, 3, &p, &sched),
+            confirmation_kicks(5, 40, 3, &p, &sched)
+        );
+        assert_ne!(
+            confirmation_kicks(5, 40, 0, &p, &sched),
+            confirmation_kicks(6, 40, 0, &p, &sched)
+        );
+        let first = kicks(5, 40, &p, &sched);
+        let conf = confirmation_kicks(5, 40, 0, &p, &sched);
+        assert!(first[0].dv.normalize().dot(conf[0].dv.normalize()).abs() < 0.999);
+    }
 }
