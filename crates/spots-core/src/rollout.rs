@@ -259,14 +259,14 @@ pub fn run_one(
 /// The most confirmation rollouts a scene may ask for (`params.confirmations`).
 pub const MAX_CONFIRMATIONS: usize = 32;
 
-/// Kick strength of confirmation `j` of `n`, as a multiple of `params.perturbation`: evenly
-/// from 0.5 to 1.5 (1.0 for a single one).
+/// Kick strength of confirmation `j` of `n`, as a multiple of `params.perturbation`. Both
+/// confirmations of an antithetic pair (`2m`, `2m + 1`; see [`confirmation_kicks`]) have the
+/// same strength: pair `m` of `P = ceil(n / 2)` gets `1.5 − 0.5·m / P`, so the first pair
+/// kicks at 1.5 times and every confirmation kicks harder than the first rollout (1.5 and
+/// 1.25 for the default 4).
 pub fn confirmation_scale(j: usize, n: usize) -> f64 {
-    if n <= 1 {
-        1.0
-    } else {
-        0.5 + j as f64 / (n - 1) as f64
-    }
+    let pairs = n.div_ceil(2).max(1);
+    1.5 - 0.5 * (j / 2) as f64 / pairs as f64
 }
 
 /// The kicks of confirmation `j` of candidate `index`: the same schedule as its first
@@ -291,7 +291,7 @@ pub fn confirmation_kicks(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
     let (fv, fw) = (frame(&mut rng), frame(&mut rng));
-    let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if j.is_multiple_of(2) { 1.0 } else { -1.0 };
     let scale = sign * confirmation_scale(j, p.confirmations);
     let n = p.perturbation.kicks as usize;
     let span = sched.perturb_samples / 2;
@@ -398,18 +398,29 @@ mod tests {
         for j in (0..p.confirmations).step_by(2) {
             let a = confirmation_kicks(7, 12, j, &p, &sched);
             let b = confirmation_kicks(7, 12, j + 1, &p, &sched);
-            let ratio =
-                confirmation_scale(j + 1, p.confirmations) / confirmation_scale(j, p.confirmations);
             for (ka, kb) in a.iter().zip(&b) {
                 assert_eq!(ka.at_sample, kb.at_sample);
-                assert!((ka.dv * ratio + kb.dv).length() < 1e-12, "{ka:?} {kb:?}");
-                assert!((ka.dw * ratio + kb.dw).length() < 1e-12, "{ka:?} {kb:?}");
+                assert!((ka.dv + kb.dv).length() < 1e-12, "{ka:?} {kb:?}");
+                assert!((ka.dw + kb.dw).length() < 1e-12, "{ka:?} {kb:?}");
             }
         }
         // Another pair draws other frames.
         let a = confirmation_kicks(7, 12, 0, &p, &sched);
         let c = confirmation_kicks(7, 12, 2, &p, &sched);
         assert!(a[0].dv.normalize().dot(c[0].dv.normalize()).abs() < 0.999);
+    }
+
+    #[test]
+    fn confirmation_strengths_start_at_one_and_a_half_and_stay_above_one() {
+        assert_eq!(confirmation_scale(0, 1), 1.5);
+        let four: Vec<f64> = (0..4).map(|j| confirmation_scale(j, 4)).collect();
+        assert_eq!(four, [1.5, 1.5, 1.25, 1.25]);
+        for n in 1..=MAX_CONFIRMATIONS {
+            for j in 0..n {
+                let s = confirmation_scale(j, n);
+                assert!(s > 1.0 && s <= 1.5, "{j} of {n}: {s}");
+            }
+        }
     }
 
     #[test]

@@ -572,8 +572,8 @@ pub struct Params {
     /// Confirmation rollouts of every returned pose (default 4, at most 32; 0 turns them
     /// off). Before a drawn candidate (or a mode) is returned it must pass this many more
     /// rollouts from its start pose, each with its own seeded kicks: directions along
-    /// random orthogonal frames, in antithetic pairs, and strengths from 0.5 to 1.5 times
-    /// `perturbation` (evenly spread; `docs/scene-format.md`, "Confirmation"). One that fails is
+    /// random orthogonal frames, in antithetic pairs, and strengths from 1.5 down to just
+    /// above 1 times `perturbation` (`docs/scene-format.md`, "Confirmation"). One that fails is
     /// dropped and the next draw is taken; `stats.confirmed` and `stats.dropped` count them.
     pub confirmations: usize,
     /// Which candidates are simulated: coarse to fine (the default) or every one
