@@ -1,7 +1,7 @@
 //! The verdict failures of issue #10, each a regression test in both engines: a faceted
 //! mesh on a table, a block on a board lying on the floor, a lying cylinder overhanging its
-//! rails, a ball rolling into a pit, a book under the next shelf board, and the seeded
-//! physics-truth suite's small CI subset.
+//! rails, a ball rolling into a pit, a book under the next shelf board, dish-rack plates
+//! that the judge tipped, and the seeded physics-truth suite's small CI subset.
 
 use std::path::Path;
 
@@ -255,6 +255,73 @@ fn a_box_across_a_ledge_edge_comes_to_rest() {
             s["params"]["seed"] = json!(seed);
             let v = verdicts(dir.path(), &s, b.as_ref());
             assert!(v[0].0, "{} seed {seed}: {v:?}", b.name());
+        }
+    }
+}
+
+/// Issue #10's dish racks under the independent judge. Bench trials (`spots-cli bench
+/// --scenario dish_rack_X --seed S`, trial `i`) in which `0f87bdf` returned a plate that its
+/// confirmations passed and the judge tipped past 20 degrees: a plate that hops one cross
+/// ridge along its slot, most often near the slot's end. Confirmations that push both ways
+/// along orthogonal directions at 1.5 times the perturbation drop those plates, and the judge
+/// passes every plate SPOTS (rapier, the bench's verifier) returns in these trials. Needs the
+/// judge's engine, MuJoCo.
+#[test]
+fn rack_plates_the_judge_tipped_are_no_longer_returned() {
+    use spots_bench::judge::{Judge, JudgeSpec};
+    use spots_bench::scenarios::{self, Scenario};
+    use spots_core::math::{DVec3, Pose, quat_from_wxyz};
+    use spots_core::pipeline::VerifyOptions;
+    use spots_core::prepare::PreparedScene;
+
+    let Some(mujoco) = spots_physics::backend_by_name("mujoco") else {
+        eprintln!("skipped: the judge needs the mujoco feature");
+        return;
+    };
+    let rapier = spots_physics::backend_by_name("rapier").expect("rapier");
+    let dir = tempfile::tempdir().expect("tempdir");
+    scenarios::write_meshes(dir.path()).expect("meshes");
+    for (scenario, seed, i) in [
+        (Scenario::DishRackSmall, 2, 8),
+        (Scenario::DishRackSmall, 2, 9),
+        (Scenario::DishRackLarge, 1, 4),
+        (Scenario::DishRackLarge, 1, 10),
+        (Scenario::DishRackLarge, 1, 13),
+    ] {
+        let trial = scenarios::generate(scenario, i, seed, dir.path()).expect("trial");
+        let prepared = PreparedScene::new(&trial.source).expect("prepared");
+        // The receptacle the embedded reasoner chooses in every rack trial: the rack.
+        let (_, region) = spots_core::reasoning::receptacles(&trial.source.scene, &prepared)
+            .into_iter()
+            .find(|(r, _)| r.name == trial.truth.receptacle)
+            .expect("the rack is a receptacle");
+        let opts = VerifyOptions {
+            samples: Some(10),
+            reasonable: Some(region),
+            exhaustive: Some(false),
+            ..VerifyOptions::default()
+        };
+        let run =
+            spots_core::verify(&trial.source, rapier.as_ref(), &opts, &|_| {}).expect("verify");
+        let poses: Vec<Pose> = run
+            .result
+            .candidates
+            .iter()
+            .map(|c| {
+                Pose::new(
+                    DVec3::from_array(c.position),
+                    quat_from_wxyz(c.quaternion).expect("unit quaternion"),
+                )
+            })
+            .collect();
+        assert!(!poses.is_empty(), "{scenario:?} seed {seed} trial {i}");
+        let mut judge = Judge::new(mujoco.as_ref(), JudgeSpec::default(), trial.seed);
+        let verdicts = judge.judge(&run.scene, &poses).expect("judge");
+        for (p, v) in poses.iter().zip(&verdicts) {
+            assert!(
+                v.stable,
+                "{scenario:?} seed {seed} trial {i}: the judge rejects {p:?}: {v:?}"
+            );
         }
     }
 }
