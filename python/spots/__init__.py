@@ -10,7 +10,8 @@ face with numpy arrays in and out::
     result.candidates.quaternions    # (N, 4) [w, x, y, z], scalar first (not ROS's order)
 
 Conventions: SI units, world z up, quaternions ``[w, x, y, z]``.
-:mod:`spots.perception` turns RGB-D observations into a :class:`Scene`.
+:mod:`spots.perception` turns RGB-D observations into a :class:`Scene`; :class:`Client`
+is the robot's side of ``spots-cli serve`` (docs/serve.md).
 """
 
 from __future__ import annotations
@@ -31,7 +32,17 @@ from ._spots import (
     backend_names,
     reasoner_names,
 )
-from .errors import BackendError, ReasonerError, SceneError, SpotsError, check_bool, check_int
+from .client import Choice, Client, Proposal
+from .errors import (
+    BackendError,
+    ReasonerError,
+    SceneError,
+    ServerError,
+    ServerSceneError,
+    SpotsError,
+    check_bool,
+    check_int,
+)
 from .poses import QuaternionOrderWarning
 from .scene import Scene, dumps_checked
 from .types import (
@@ -55,8 +66,11 @@ __all__ = [
     "BackendError",
     "CandidateRecord",
     "Candidates",
+    "Choice",
+    "Client",
     "PoseFit",
     "ProgressCallback",
+    "Proposal",
     "QuaternionOrderWarning",
     "Query",
     "Ranking",
@@ -65,6 +79,8 @@ __all__ = [
     "Reasoning",
     "Scene",
     "SceneError",
+    "ServerError",
+    "ServerSceneError",
     "SpotsError",
     "Stats",
     "Tested",

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-__all__ = ["BackendError", "ReasonerError", "SceneError", "SpotsError"]
+__all__ = [
+    "BackendError",
+    "ReasonerError",
+    "SceneError",
+    "ServerError",
+    "ServerSceneError",
+    "SpotsError",
+]
 
 
 class SpotsError(Exception):
@@ -69,6 +76,79 @@ class BackendError(SpotsError, RuntimeError):
 
 class ReasonerError(SpotsError, RuntimeError):
     """The reasoner could not rank the receptacles (e.g. its model is not installed)."""
+
+
+class ServerError(SpotsError):
+    """An error answer of a ``spots-cli serve`` server (:class:`spots.Client`).
+
+    ``status`` is the HTTP status (400, 401, 404, 409, 413, 422, 429, 500; for a proposal
+    that failed on the server, the status its ``code`` has in docs/serve.md), ``code`` the
+    server's error code (``bad_input``, ``unauthorized``, ``not_found``, ``conflict``,
+    ``too_large``, ``rejected``, ``busy``, ``runtime``), ``field`` the JSON path of the
+    offending value (``scene.objects[2].geometry.size``) or ``None``, ``message`` the
+    server's text, and ``retry_after`` the seconds a 429's ``Retry-After`` asks to wait.
+    A 400 (``bad_input``) is raised as :class:`ServerSceneError`, which is also a
+    :class:`SceneError`.
+    """
+
+    status: int
+    code: str
+    field: str | None
+    message: str
+    retry_after: float | None
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        status: int,
+        code: str,
+        field: str | None = None,
+        retry_after: float | None = None,
+    ):
+        self.message = message
+        self.status = status
+        self.code = code
+        self.field = field
+        self.retry_after = retry_after
+        where = f"{field}: " if field else ""
+        Exception.__init__(self, f"HTTP {status} {code}: {where}{message}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (
+            _rebuild_server_error,
+            (type(self), self.message, self.status, self.code, self.field, self.retry_after),
+        )
+
+
+class ServerSceneError(ServerError, SceneError):
+    """A 400 ``bad_input`` answer: a bad scene or option, refused by the server (``field``
+    is its JSON path, ``scene.objects[2].geometry.size``). ``except spots.SceneError``
+    catches it as it catches the same error found locally."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        status: int = 400,
+        code: str = "bad_input",
+        field: str | None = None,
+        retry_after: float | None = None,
+    ):
+        self.file = None
+        self.argument = None
+        super().__init__(message, status=status, code=code, field=field, retry_after=retry_after)
+
+
+def _rebuild_server_error(
+    cls: type[ServerError],
+    message: str,
+    status: int,
+    code: str,
+    field: str | None,
+    retry_after: float | None,
+) -> ServerError:
+    return cls(message, status=status, code=code, field=field, retry_after=retry_after)
 
 
 def check_int(name: str, value: object, lo: int, hi: int | None = None) -> int | None:

@@ -1,0 +1,583 @@
+"""spots.Client, the robot's side of ``spots-cli serve`` (docs/serve.md): against an
+in-process fake of the API contract, then against the real server binary."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import pickle
+import re
+import socket
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+import numpy as np
+import pytest
+import spots
+from conftest import REPO, SCENES, cli_binary, small_scene
+
+# -- a fake server ----------------------------------------------------------------------
+
+
+def _candidate(i: int) -> dict[str, Any]:
+    half = math.sqrt(0.5)
+    return {
+        "index": 100 + i,
+        "position": [0.1 * i, -0.05, 0.8],
+        "quaternion": [half, 0.0, 0.0, half],  # 90 degrees about z, [w, x, y, z]
+        "stability": 0.9 - 0.1 * i,
+        "receptacle": "rack",
+    }
+
+
+class Fake:
+    """The server's state, shared by its handler threads; tests set its knobs."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.chosen = threading.Condition(self.lock)
+        self.token: str | None = None
+        self.busy = 0  # answer this many POST /v1/proposals with 429 first
+        self.retry_after: str | None = "0"
+        self.slow = 0.0  # seconds GET /v1/health takes
+        self.polls_to_done = 2  # GET state calls while "running"
+        self.empty_choice_polls = 0  # answer the first long polls 204 whatever happens
+        self.wait_scale = 0.01  # the fake waits S * wait_scale seconds for ?wait=S
+        self.requests: list[tuple[str, str, dict[str, str], Any]] = []
+        self.choice_waits: list[str] = []
+        self.proposals: dict[str, dict[str, Any]] = {}
+        self.polls: dict[str, int] = {}
+
+    def state(self, pid: str) -> dict[str, Any]:
+        st = self.proposals[pid]
+        if st["status"] == "running":
+            self.polls[pid] += 1
+            if self.polls[pid] >= self.polls_to_done:
+                if st.pop("_fail", False):
+                    st["status"] = "failed"
+                    st["error"] = {"code": "runtime", "field": None, "message": "physics blew up"}
+                else:
+                    st["status"] = "done"
+                    st["result"] = {"candidates": [_candidate(i) for i in range(3)]}
+                st["revision"] += 1
+        return copy.deepcopy(st)
+
+
+class Handler(BaseHTTPRequestHandler):
+    fake: Fake
+    protocol_version = "HTTP/1.1"
+
+    def log_message(self, format: str, *args: Any) -> None:
+        pass
+
+    def send(self, status: int, body: Any = None, headers: dict[str, str] | None = None) -> None:
+        data = b"" if body is None else json.dumps(body).encode()
+        self.send_response(status)
+        for k, v in (headers or {}).items():
+            self.send_header(k, v)
+        if body is not None:
+            self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.write(data)
+
+    def error(self, status: int, code: str, message: str, field: str | None = None) -> None:
+        self.send(status, {"error": {"code": code, "field": field, "message": message}})
+
+    def handle_any(self, method: str) -> None:
+        fake = self.fake
+        n = int(self.headers.get("Content-Length") or 0)
+        body: Any = json.loads(self.rfile.read(n)) if n else None
+        url = urlsplit(self.path)
+        fake.requests.append((method, self.path, dict(self.headers), body))
+        if fake.token and self.headers.get("Authorization") != f"Bearer {fake.token}":
+            return self.error(401, "unauthorized", "a token is needed")
+        parts = url.path.strip("/").split("/")
+        if parts[:2] != ["v1", "proposals"] and url.path != "/v1/health":
+            return self.error(404, "not_found", f"no route {url.path}")
+        if url.path == "/v1/health":
+            time.sleep(fake.slow)
+            return self.send(200, {"status": "ok", "version": "fake", "backends": ["rapier"]})
+        if len(parts) == 2 and method == "POST":
+            return self.propose(body)
+        if len(parts) == 2 and method == "GET":
+            with fake.lock:
+                listed = [{"id": k, "status": v["status"]} for k, v in fake.proposals.items()]
+            return self.send(200, {"proposals": listed[::-1]})
+        with fake.lock:
+            pid = parts[2] if len(parts) > 2 else ""
+            if pid not in fake.proposals:
+                return self.error(404, "not_found", f"no proposal {pid}")
+            st = fake.proposals[pid]
+            tail = parts[3] if len(parts) > 3 else ""
+            if tail == "" and method == "GET":
+                return self.send(200, fake.state(pid))
+            if tail == "" and method == "DELETE":
+                del fake.proposals[pid]
+                return self.send(204)
+            if tail == "instruction" and method == "POST":
+                if st["status"] != "done":
+                    return self.error(409, "conflict", "not done yet")
+                st["instruction"] = body["instruction"]
+                st["result"]["candidates"].reverse()
+                st["revision"] += 1
+                return self.send(200, copy.deepcopy(st))
+            if tail == "choice" and method == "POST":
+                return self.choose(st, body)
+            if tail == "choice" and method == "GET":
+                wait = parse_qs(url.query).get("wait", ["30"])[0]
+                fake.choice_waits.append(wait)
+                if fake.empty_choice_polls > 0:
+                    fake.empty_choice_polls -= 1
+                    return self.send(204)
+                fake.chosen.wait_for(
+                    lambda: st["choice"] is not None, float(wait) * fake.wait_scale
+                )
+                if st["choice"] is None:
+                    return self.send(204)
+                return self.send(200, st["choice"])
+        return self.error(404, "not_found", f"no route {method} {url.path}")
+
+    def propose(self, body: Any) -> None:
+        fake = self.fake
+        with fake.lock:
+            if fake.busy > 0:
+                fake.busy -= 1
+                headers = {"Retry-After": fake.retry_after} if fake.retry_after else {}
+                return self.send(
+                    429, {"error": {"code": "busy", "field": None, "message": "full"}}, headers
+                )
+            unknown = set(body["options"]) - {
+                "backend",
+                "seed",
+                "samples",
+                "reasoner",
+                "instruction",
+                "exhaustive",
+            }
+            if unknown:
+                return self.error(400, "bad_input", "unknown field", f"options.{min(unknown)}")
+            size = body["scene"]["target"]["geometry"]["size"]
+            if any(s <= 0 for s in size):
+                return self.error(
+                    400, "bad_input", "must be positive", "scene.target.geometry.size"
+                )
+            pid = f"p{len(fake.polls) + 1}"
+            fake.polls[pid] = 0
+            fake.proposals[pid] = {
+                "id": pid,
+                "status": "running",
+                "progress": {"candidates": 0, "simulated": 0},
+                "instruction": "",
+                "revision": 1,
+                "result": None,
+                "error": None,
+                "choice": None,
+                "_fail": body["scene"].get("params", {}).get("seed") == 666,
+            }
+        self.send(202, {"id": pid})
+
+    def choose(self, st: dict[str, Any], body: Any) -> None:
+        if st["status"] != "done":
+            return self.error(409, "conflict", "not done yet")
+        if st["choice"] is not None:
+            return self.error(409, "conflict", "already chosen")
+        if "index" in body:
+            c = st["result"]["candidates"][body["index"]]
+            pose = {"position": c["position"], "quaternion": c["quaternion"]}
+            extra = {"source": "candidate", "index": body["index"], "stability": c["stability"]}
+        else:
+            pose, extra = body["pose"], {"source": "pose", "index": None, "stability": 0.5}
+        w, x, y, z = pose["quaternion"]
+        st["choice"] = {
+            **extra,
+            "position": pose["position"],
+            "quaternion": pose["quaternion"],
+            "quaternion_order": "wxyz",
+            "quaternion_xyzw": [x, y, z, w],
+            "receptacle": "rack",
+            "chosen_ms": 1766370000000,
+        }
+        self.fake.chosen.notify_all()
+        self.send(200, st["choice"])
+
+    def do_GET(self) -> None:
+        self.handle_any("GET")
+
+    def do_POST(self) -> None:
+        self.handle_any("POST")
+
+    def do_DELETE(self) -> None:
+        self.handle_any("DELETE")
+
+
+@pytest.fixture
+def fake() -> Iterator[tuple[Fake, str]]:
+    state = Fake()
+    handler = type("FakeHandler", (Handler,), {"fake": state})
+    server = ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    server.daemon_threads = True
+    thread = threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True)
+    thread.start()
+    try:
+        yield state, f"http://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+# -- against the fake -------------------------------------------------------------------
+
+
+def test_propose_wait_and_result(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    state.polls_to_done = 4
+    c = spots.Client(url)
+    assert c.health()["status"] == "ok"
+    p = c.propose(small_scene(), samples=3, backend="rapier")
+    assert p.id == "p1"
+    method, path, headers, body = state.requests[-1]
+    assert (method, path) == ("POST", "/v1/proposals")
+    assert headers["Content-Type"] == "application/json"
+    assert "Authorization" not in headers
+    assert body == {"scene": small_scene(), "options": {"samples": 3, "backend": "rapier"}}
+    assert p.state()["status"] == "running"
+    assert p.result() is None and p.candidates == []
+    done = p.wait(timeout=5.0, poll=0.01)
+    assert done["status"] == "done" and p.last_state == done
+    assert [x["index"] for x in p.candidates] == [100, 101, 102]
+    # The operator re-ranks: the new order is what the proposal says now.
+    assert p.instruct("sort by colour")["instruction"] == "sort by colour"
+    assert [x["index"] for x in p.candidates] == [102, 101, 100]
+    assert c.proposal("p1").state()["revision"] == done["revision"] + 1
+
+
+def test_scene_as_path_or_builder(fake: tuple[Fake, str], tmp_path: Path) -> None:
+    state, url = fake
+    c = spots.Client(url + "/")
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(small_scene()))
+    c.propose(f)
+    assert state.requests[-1][3] == {"scene": small_scene(), "options": {}}
+    c.propose(str(f), seed=4, exhaustive=True, reasoner="none", instruction="left")
+    assert state.requests[-1][3]["options"] == {
+        "seed": 4,
+        "exhaustive": True,
+        "reasoner": "none",
+        "instruction": "left",
+    }
+    c.propose(spots.Scene.from_dict(small_scene()))
+    assert state.requests[-1][3]["scene"] == spots.Scene.from_dict(small_scene()).to_dict()
+    # numpy values in a dict go out as plain numbers; NaN is refused here, by field.
+    s = small_scene()
+    s["target"]["geometry"]["size"] = np.array([0.05, 0.05, 0.05])
+    c.propose(s)
+    assert state.requests[-1][3]["scene"]["target"]["geometry"]["size"] == [0.05, 0.05, 0.05]
+    s["target"]["mass"] = float("nan")
+    with pytest.raises(spots.SceneError, match="finite") as e:
+        c.propose(s)
+    assert e.value.field == "target.mass"
+    with pytest.raises(spots.SceneError, match="cannot read"):
+        c.propose(tmp_path / "missing.json")
+    with pytest.raises(TypeError, match="scene"):
+        c.propose(42)
+
+
+def test_bad_input_is_a_server_scene_error_with_its_field(fake: tuple[Fake, str]) -> None:
+    _, url = fake
+    s = small_scene()
+    s["target"]["geometry"]["size"] = [0.05, -0.05, 0.05]
+    with pytest.raises(spots.ServerError) as e:
+        spots.Client(url).propose(s)
+    err = e.value
+    assert (err.status, err.code, err.field) == (400, "bad_input", "scene.target.geometry.size")
+    assert err.message == "must be positive"
+    assert isinstance(err, spots.SceneError) and isinstance(err, spots.ServerSceneError)
+    assert str(err) == "HTTP 400 bad_input: scene.target.geometry.size: must be positive"
+    again = pickle.loads(pickle.dumps(err))
+    assert type(again) is spots.ServerSceneError and again.field == err.field
+
+
+def test_failed_proposal_raises_its_error(fake: tuple[Fake, str]) -> None:
+    _, url = fake
+    s = small_scene()
+    s["params"] = {"seed": 666}
+    p = spots.Client(url).propose(s)
+    with pytest.raises(spots.ServerError, match="physics blew up") as e:
+        p.wait(timeout=5.0, poll=0.01)
+    assert (e.value.status, e.value.code) == (500, "runtime")
+    assert not isinstance(e.value, spots.SceneError)
+
+
+def test_token(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    state.token = "s3cret"
+    with pytest.raises(spots.ServerError) as e:
+        spots.Client(url).health()
+    assert (e.value.status, e.value.code) == (401, "unauthorized")
+    with pytest.raises(spots.ServerError):
+        spots.Client(url, token="wrong").health()
+    assert spots.Client(url, token="s3cret").health()["status"] == "ok"
+    assert state.requests[-1][2]["Authorization"] == "Bearer s3cret"
+
+
+def test_busy_is_retried_after_retry_after(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    c = spots.Client(url)
+    state.busy, state.retry_after = 3, "0"
+    assert c.propose(small_scene()).id == "p1"  # 3 retries: the 4th try gets in
+    assert sum(r[:2] == ("POST", "/v1/proposals") for r in state.requests) == 4
+
+    state.busy, state.retry_after = 1, "1"
+    t0 = time.monotonic()
+    c.propose(small_scene())
+    assert time.monotonic() - t0 >= 0.95
+
+    state.busy, state.retry_after = 10, "0"
+    with pytest.raises(spots.ServerError) as e:
+        c.propose(small_scene(), retries=2)
+    assert (e.value.status, e.value.code, e.value.retry_after) == (429, "busy", 0.0)
+    assert state.busy == 7
+
+    # A wait past max_retry_wait is not waited for.
+    state.busy, state.retry_after = 1, "100"
+    t0 = time.monotonic()
+    with pytest.raises(spots.ServerError) as e:
+        c.propose(small_scene())
+    assert e.value.retry_after == 100.0 and time.monotonic() - t0 < 5.0
+    state.busy = 1
+    with pytest.raises(spots.ServerError):
+        c.propose(small_scene(), retries=0)
+
+
+def test_wait_for_choice_long_polls(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    c = spots.Client(url)
+    p = c.propose(small_scene())
+    p.wait(timeout=5.0, poll=0.01)
+    state.empty_choice_polls = 1  # the first long poll runs out: 204
+    chooser = threading.Timer(0.2, lambda: c.proposal(p.id).choose(1))
+    chooser.start()
+    try:
+        choice = p.wait_for_choice(timeout=75.0)
+    finally:
+        chooser.join()
+    assert state.choice_waits[0] == "30"  # slices of at most 30 s, in whole seconds
+    assert len(state.choice_waits) >= 2
+    assert choice.source == "candidate" and choice.index == 1
+    assert choice.position == tuple(_candidate(1)["position"])
+    assert choice.quaternion == tuple(_candidate(1)["quaternion"])
+    assert choice.receptacle == "rack" and choice.chosen_ms == 1766370000000
+    assert choice.raw["quaternion_order"] == "wxyz"
+    # Chosen once: a second choice is a conflict.
+    with pytest.raises(spots.ServerError) as e:
+        p.choose(0)
+    assert (e.value.status, e.value.code) == (409, "conflict")
+    # Waiting again answers at once.
+    assert p.wait_for_choice(timeout=1.0) == choice
+
+
+def test_wait_for_choice_times_out(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    p = spots.Client(url).propose(small_scene())
+    t0 = time.monotonic()
+    with pytest.raises(TimeoutError, match="no choice"):
+        p.wait_for_choice(timeout=0.5)
+    assert 0.5 <= time.monotonic() - t0 < 3.0
+    assert state.choice_waits and all(w == "1" for w in state.choice_waits)
+
+
+def test_choose_pose(fake: tuple[Fake, str]) -> None:
+    _, url = fake
+    p = spots.Client(url).propose(small_scene())
+    with pytest.raises(spots.ServerError) as e:
+        p.choose(0)  # not done yet
+    assert e.value.status == 409
+    p.wait(timeout=5.0, poll=0.01)
+    with pytest.raises(spots.SceneError, match="4 numbers"):
+        p.choose_pose([0, 0, 1], [1, 0, 0])
+    with pytest.raises(TypeError):
+        p.choose(True)
+    c = p.choose_pose(np.array([0.1, 0.2, 0.8]), (1, 0, 0, 0))
+    assert c.source == "pose" and c.index is None
+    assert c.position == (0.1, 0.2, 0.8) and c.quaternion == (1.0, 0.0, 0.0, 0.0)
+
+
+def test_quaternion_orders_and_matrix() -> None:
+    half = math.sqrt(0.5)
+    c = spots.Choice.from_json(
+        {
+            "source": "candidate",
+            "index": 0,
+            "position": [0.1, 0.0, 0.82],
+            "quaternion": [half, 0.0, 0.0, half],
+            "quaternion_order": "wxyz",
+            "stability": 0.97,
+        }
+    )
+    assert c.quaternion == (half, 0.0, 0.0, half)  # [w, x, y, z]
+    assert c.quaternion_xyzw == (0.0, 0.0, half, half)  # [x, y, z, w]
+    m = c.pose_matrix()
+    assert m.shape == (4, 4)
+    # 90 degrees about z: x goes to y; the translation is the position.
+    np.testing.assert_allclose(m @ [1, 0, 0, 1], [0.1, 1.0, 0.82, 1.0], atol=1e-12)
+    np.testing.assert_allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-12)
+    with pytest.raises(ValueError, match="quaternion_order"):
+        spots.Choice.from_json({**c.raw, "quaternion_order": "xyzw"})
+    with pytest.raises(AttributeError):
+        c.index = 3  # type: ignore[misc]
+
+
+def test_cancel(fake: tuple[Fake, str]) -> None:
+    _, url = fake
+    c = spots.Client(url)
+    p = c.propose(small_scene())
+    p.cancel()
+    with pytest.raises(spots.ServerError) as e:
+        p.state()
+    assert (e.value.status, e.value.code) == (404, "not_found")
+    p.cancel()  # already gone: no error
+    q = c.propose(small_scene())
+    assert [x["id"] for x in c.proposals()] == [q.id]
+
+
+def test_timeouts_and_unreachable(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    state.slow = 1.0
+    t0 = time.monotonic()
+    with pytest.raises(TimeoutError, match=r"no answer in 0\.2 s"):
+        spots.Client(url, timeout=0.2).health()
+    assert time.monotonic() - t0 < 0.9
+    p = spots.Client(url).propose(small_scene())
+    state.polls_to_done = 10**9
+    with pytest.raises(TimeoutError, match="still running"):
+        p.wait(timeout=0.3, poll=0.05)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(ConnectionError):
+        spots.Client(f"http://127.0.0.1:{port}").health()
+    with pytest.raises(ValueError, match="url"):
+        spots.Client("127.0.0.1:8088")
+
+
+# -- against the real server ------------------------------------------------------------
+
+
+def _serve_supported() -> tuple[Path | None, str]:
+    cli = cli_binary()
+    if cli is None:
+        return None, "no spots-cli binary (build target/release/spots-cli or set SPOTS_CLI)"
+    r = subprocess.run([cli, "serve", "--help"], capture_output=True, text=True, check=False)
+    if r.returncode != 0:
+        return None, f"{cli} has no `serve` subcommand yet (exit {r.returncode})"
+    return cli, ""
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[str]:
+    cli, why = _serve_supported()
+    if cli is None:
+        pytest.skip(why)
+    proc = subprocess.Popen(
+        [cli, "serve", "--addr", "127.0.0.1:0", "--assets", "assets"],
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stderr is not None
+    found: list[str] = []
+    lines: list[str] = []
+    ready = threading.Event()
+
+    def read() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:  # keeps draining, so the server never blocks on stderr
+            lines.append(line)
+            m = re.search(r"listening on (http://\S+)", line)
+            if m and not found:
+                found.append(m.group(1).rstrip("/"))
+                ready.set()
+        ready.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    try:
+        ready.wait(60.0)
+        assert found, f"no 'listening on' line from spots-cli serve: {''.join(lines)[-2000:]}"
+        yield found[0]
+    finally:
+        proc.kill()
+        proc.wait(10)
+
+
+def test_real_server_propose_wait_choose(server: str) -> None:
+    c = spots.Client(server, timeout=30.0)
+    assert c.health()["status"] == "ok"
+    scene = json.loads((SCENES / "dish_rack_small.json").read_text())
+    p = c.propose(scene)
+    state = p.wait(timeout=300.0)
+    assert state["status"] == "done", state
+    cands = p.candidates
+    assert cands
+    got: list[spots.Choice] = []
+    waiter = threading.Thread(target=lambda: got.append(p.wait_for_choice(timeout=60.0)))
+    waiter.start()
+    time.sleep(0.3)  # the waiter is in its long poll
+    mine = c.proposal(p.id).choose(0)
+    waiter.join(70.0)
+    assert got, "wait_for_choice returned nothing"
+    choice = got[0]
+    assert choice == mine
+    assert choice.source == "candidate" and choice.index == 0
+    assert list(choice.position) == cands[0]["position"]
+    assert list(choice.quaternion) == cands[0]["quaternion"]
+    w, x, y, z = cands[0]["quaternion"]
+    assert list(choice.quaternion_xyzw) == [x, y, z, w]
+    assert choice.raw.get("quaternion_xyzw") == [x, y, z, w]
+    with pytest.raises(spots.ServerError) as e:
+        p.choose(1)
+    assert e.value.status == 409
+
+
+def test_real_server_bad_scene(server: str) -> None:
+    c = spots.Client(server, timeout=30.0)
+    scene = json.loads((SCENES / "dish_rack_small.json").read_text())
+    bad = copy.deepcopy(scene)
+    bad["objects"][0]["geometry"]["parts"][0]["geometry"]["size"][0] = -1.2
+    with pytest.raises(spots.ServerError) as e:
+        c.propose(bad).wait(timeout=60.0)
+    assert (e.value.status, e.value.code) == (400, "bad_input"), e.value
+    assert e.value.field and "objects[0]" in e.value.field, e.value.field
+    assert isinstance(e.value, spots.SceneError)
+    missing = copy.deepcopy(scene)
+    del missing["target"]
+    with pytest.raises(spots.ServerError) as e:
+        c.propose(missing).wait(timeout=60.0)
+    assert e.value.status == 400 and e.value.field and "target" in e.value.field, e.value
+    with pytest.raises(spots.ServerError) as e:
+        c.propose(scene, samples=0)
+    assert e.value.status == 400 and e.value.field and "samples" in e.value.field, e.value
+
+
+def test_real_server_cancel(server: str) -> None:
+    c = spots.Client(server, timeout=30.0)
+    scene = json.loads((SCENES / "dish_rack_small.json").read_text())
+    p = c.propose(scene, exhaustive=True)
+    p.cancel()
+    try:
+        status = p.state()["status"]
+    except spots.ServerError as gone:
+        assert gone.status == 404, gone
+    else:
+        assert status == "cancelled"
+    with pytest.raises(spots.ServerError) as e:
+        c.proposal("no-such-proposal").state()
+    assert (e.value.status, e.value.code) == (404, "not_found")
