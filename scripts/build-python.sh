@@ -59,6 +59,10 @@ TEST_DEPS=(
     "trimesh==5.2.0"
     # spots.ray and its tests (a local two-node cluster on 127.0.0.1).
     "ray==2.60.0"
+    # The operator station's browser test (Debian's chromium and chromium-driver, from
+    # install-deps.sh). Not 4.52.0: it needs certifi>=2026.10.23, which the package
+    # index does not have (its newest is 2026.10.19.post1).
+    "selenium==4.51.0"
 )
 
 if [ ! -x "$VENV/bin/python" ]; then

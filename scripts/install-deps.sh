@@ -5,8 +5,35 @@
 #   - MuJoCo 3.17.0 from the official PyPI wheel, linked for the MuJoCo backend;
 #   - the Python build and test tools (maturin, pytest, mypy, ruff, numpy, the AprilTag detector,
 #     trimesh).
-# Everything lands in .venv/ and .mujoco/ at the repository root.
+#   - Debian's chromium and chromium-driver, for the operator station's browser test
+#     (python/tests/test_browser.py), with apt-get when they are missing (as root, or sudo);
+#   - the operator station's page, web/dist (scripts/build-web.sh: npm ci, esbuild), which
+#     spots-serve embeds; needs Node and npm.
+# Everything else lands in .venv/, .mujoco/ and web/node_modules/ at the repository root.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash crates/spots-reason/install-model.sh
 bash scripts/install-mujoco.sh
+
+# Headless Chromium and its WebDriver for the browser test, only when missing.
+if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
+    if [ "$(id -u)" -eq 0 ]; then
+        as_root=()
+    elif command -v sudo >/dev/null 2>&1; then
+        as_root=(sudo)
+    else
+        as_root=(false)
+    fi
+    if command -v apt-get >/dev/null 2>&1 && [ "${as_root[0]:-}" != false ]; then
+        echo "install-deps: apt-get install chromium chromium-driver" >&2
+        "${as_root[@]}" apt-get update
+        "${as_root[@]}" env DEBIAN_FRONTEND=noninteractive \
+            apt-get install -y --no-install-recommends chromium chromium-driver
+    else
+        echo "install-deps: chromium and chromium-driver are missing (needs apt-get and root or" \
+            "sudo): python/tests/test_browser.py will fail until they are installed" >&2
+    fi
+fi
+
+# The operator station's page (web/dist), embedded by spots-serve at build time.
+bash scripts/build-web.sh
