@@ -20,7 +20,7 @@ fi
 
 mkdir -p dist
 # Build into a temporary folder first, so a failed build never leaves a half-written dist.
-tmp="$(mktemp -d dist.tmp.XXXXXX)"
+tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 node_modules/.bin/esbuild src/main.js --bundle --minify --format=esm --target=es2020 \
     --legal-comments=none --log-level=warning --outfile="$tmp/app.js"
@@ -30,4 +30,6 @@ for f in index.html app.js app.css; do
     # Only replace what changed, so the Rust build (include_bytes) sees no needless change.
     cmp -s "$tmp/$f" "dist/$f" || mv "$tmp/$f" "dist/$f"
 done
+# spots-serve embeds every file in dist: nothing else may linger there.
+find dist -mindepth 1 ! -name index.html ! -name app.js ! -name app.css -exec rm -rf {} +
 echo "build-web: web/dist/{index.html,app.js,app.css} ($(wc -c <dist/app.js) bytes of JS)" >&2

@@ -231,7 +231,7 @@ let geometry = null;
 let targetParts = []; // the target's parts as geometries, shared by every ghost
 let geometryRequested = false;
 
-async function loadGeometry() {
+async function loadGeometry(retry = true) {
   if (geometryRequested) return;
   geometryRequested = true;
   for (;;) {
@@ -241,6 +241,7 @@ async function loadGeometry() {
     } catch (e) {
       // 404 until the scene is prepared; anything else (a dropped connection) is retried too.
       if (!(e instanceof ApiError && e.status === 404)) console.warn('geometry:', e);
+      if (!retry) return;
       await sleep(1000);
     }
   }
@@ -500,6 +501,25 @@ function detailsOf(i) {
   return root;
 }
 
+/** A one-line summary of pose `i`, for the tooltip over the 3D view. */
+function summaryOf(i) {
+  const result = state.result;
+  const c = result.candidates[i];
+  const root = document.createElement('div');
+  const title = document.createElement('strong');
+  title.textContent = `#${i + 1} ${receptacleOf(result, c) || ''}`;
+  const figures = document.createElement('div');
+  figures.textContent = `margin ${fmt(c.stability)} · density ${fmt(c.density, 1)}`;
+  root.append(title, figures);
+  if (!locked()) {
+    const hint = document.createElement('div');
+    hint.className = 'hint';
+    hint.textContent = 'click to select';
+    root.append(hint);
+  }
+  return root;
+}
+
 function drawList(result) {
   ui.poses.replaceChildren();
   result.candidates.forEach((c, i) => {
@@ -649,8 +669,10 @@ renderer.domElement.addEventListener('pointermove', (e) => {
   renderer.domElement.style.cursor = i != null && !locked() ? 'pointer' : '';
   if (i != null) {
     const rect = ui.view.getBoundingClientRect();
-    ui.tooltip.replaceChildren(detailsOf(i));
-    ui.tooltip.style.left = `${Math.min(e.clientX - rect.left + 14, rect.width - 330)}px`;
+    ui.tooltip.replaceChildren(summaryOf(i));
+    ui.tooltip.style.left = `${Math.min(e.clientX - rect.left + 14, rect.width - 240)}px`;
+    const row = ui.poses.querySelector(`li[data-index="${i}"]`);
+    if (row) row.scrollIntoView({ block: 'nearest' });
     ui.tooltip.style.top = `${e.clientY - rect.top + 14}px`;
     ui.tooltip.hidden = false;
   } else {
@@ -737,7 +759,11 @@ function applyState(next) {
     message(null);
   }
 
-  if ((status === 'running' || status === 'done') && !geometryRequested) loadGeometry();
+  if (!geometryRequested) {
+    // Prepared once running; a proposal that failed or was cancelled may have got that far.
+    if (status === 'running' || status === 'done') loadGeometry();
+    else if (status === 'failed' || status === 'cancelled') loadGeometry(false);
+  }
 
   // The list, the points and the ghosts change with the result (a new ranking), not with every
   // revision; the selection is kept while they do not.
