@@ -486,27 +486,29 @@ def server() -> Iterator[str]:
     cli, why = _serve_supported()
     if cli is None:
         pytest.skip(why)
+    # The server says `listening on http://127.0.0.1:PORT` on stderr; stdout joins it, so
+    # the line is found wherever it goes, and the pipe is drained so the server never blocks.
     proc = subprocess.Popen(
         [cli, "serve", "--addr", "127.0.0.1:0", "--assets", "assets"],
         cwd=REPO,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
         text=True,
     )
-    assert proc.stderr is not None
     found: list[str] = []
     lines: list[str] = []
     ready = threading.Event()
 
     def read() -> None:
-        assert proc.stderr is not None
-        for line in proc.stderr:  # keeps draining, so the server never blocks on stderr
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            line = re.sub(r"\x1b\[[0-9;]*m", "", line)  # tracing's colours, if any
             lines.append(line)
-            m = re.search(r"listening on (http://\S+)", line)
+            m = re.search(r"listening on (http://[^\s/]+)", line)
             if m and not found:
-                found.append(m.group(1).rstrip("/"))
+                found.append(m.group(1))
                 ready.set()
-        ready.set()
+        ready.set()  # it exited
 
     threading.Thread(target=read, daemon=True).start()
     try:
