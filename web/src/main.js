@@ -865,6 +865,7 @@ function gone() {
 /** Without an id: waits for the newest proposal and opens it. */
 async function newestProposal() {
   ui.statusWord.textContent = 'waiting';
+  document.body.dataset.status = 'waiting';
   message('Waiting for a proposal…');
   for (;;) {
     try {
