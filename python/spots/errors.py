@@ -111,7 +111,9 @@ class ServerError(SpotsError):
         self.code = code
         self.field = field
         self.retry_after = retry_after
-        where = f"{field}: " if field else ""
+        # The server's message may already start with the field.
+        named = field and not message.startswith(f"{field}: ")
+        where = f"{field}: " if named else ""
         Exception.__init__(self, f"HTTP {status} {code}: {where}{message}")
 
     def __reduce__(self) -> tuple[object, ...]:

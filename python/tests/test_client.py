@@ -3,9 +3,11 @@ in-process fake of the API contract, then against the real server binary."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import math
+import os
 import pickle
 import re
 import socket
@@ -481,15 +483,17 @@ def _serve_supported() -> tuple[Path | None, str]:
     return cli, ""
 
 
-@pytest.fixture(scope="module")
-def server() -> Iterator[str]:
+@contextlib.contextmanager
+def _serving(*flags: str) -> Iterator[str]:
+    """``spots-cli serve --addr 127.0.0.1:0 --assets assets FLAGS``: its URL, read from
+    its ``listening on http://127.0.0.1:PORT`` line; killed at the end."""
     cli, why = _serve_supported()
     if cli is None:
         pytest.skip(why)
-    # The server says `listening on http://127.0.0.1:PORT` on stderr; stdout joins it, so
-    # the line is found wherever it goes, and the pipe is drained so the server never blocks.
+    # The line is on stderr; stdout joins it, so it is found wherever it goes, and the pipe
+    # is drained, so the server never blocks on it.
     proc = subprocess.Popen(
-        [cli, "serve", "--addr", "127.0.0.1:0", "--assets", "assets"],
+        [cli, "serve", "--addr", "127.0.0.1:0", "--assets", "assets", *flags],
         cwd=REPO,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -520,10 +524,49 @@ def server() -> Iterator[str]:
         proc.wait(10)
 
 
+@pytest.fixture(scope="module")
+def server() -> Iterator[str]:
+    with _serving() as url:
+        yield url
+
+
+def _served_scene(name: str) -> dict[str, Any]:
+    """A shipped scene as the server takes it: its file names (relative to the scene file,
+    ``../meshes/plate.obj``) made relative to --assets (``meshes/plate.obj``), which is
+    where the server resolves them."""
+    folder = (SCENES / name).parent.relative_to(REPO / "assets")
+
+    def rebase(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {
+                k: (
+                    os.path.normpath(folder / x)
+                    if k == "file" and isinstance(x, str) and not os.path.isabs(x)
+                    else rebase(x)
+                )
+                for k, x in v.items()
+            }
+        if isinstance(v, list):
+            return [rebase(x) for x in v]
+        return v
+
+    out: dict[str, Any] = rebase(json.loads((SCENES / name).read_text()))
+    return out
+
+
+def test_real_server_refuses_files_outside_assets(server: str) -> None:
+    # The shipped file names `../meshes/plate.obj`, relative to assets/scenes/: sent as it
+    # is, the server resolves it against --assets and refuses the `..`.
+    scene = json.loads((SCENES / "dish_rack_small.json").read_text())
+    with pytest.raises(spots.ServerSceneError) as e:
+        spots.Client(server, timeout=30.0).propose(scene)
+    assert e.value.field == "scene.target.geometry.file", e.value
+
+
 def test_real_server_propose_wait_choose(server: str) -> None:
     c = spots.Client(server, timeout=30.0)
     assert c.health()["status"] == "ok"
-    scene = json.loads((SCENES / "dish_rack_small.json").read_text())
+    scene = _served_scene("dish_rack_small.json")
     p = c.propose(scene)
     state = p.wait(timeout=300.0)
     assert state["status"] == "done", state
@@ -551,7 +594,7 @@ def test_real_server_propose_wait_choose(server: str) -> None:
 
 def test_real_server_bad_scene(server: str) -> None:
     c = spots.Client(server, timeout=30.0)
-    scene = json.loads((SCENES / "dish_rack_small.json").read_text())
+    scene = _served_scene("dish_rack_small.json")
     bad = copy.deepcopy(scene)
     bad["objects"][0]["geometry"]["parts"][0]["geometry"]["size"][0] = -1.2
     with pytest.raises(spots.ServerError) as e:
@@ -563,7 +606,9 @@ def test_real_server_bad_scene(server: str) -> None:
     del missing["target"]
     with pytest.raises(spots.ServerError) as e:
         c.propose(missing).wait(timeout=60.0)
-    assert e.value.status == 400 and e.value.field and "target" in e.value.field, e.value
+    # A missing field is named by its parent (`spots-cli verify` says `(root)`).
+    assert (e.value.status, e.value.field) == (400, "scene"), e.value
+    assert "missing field `target`" in e.value.message, e.value
     with pytest.raises(spots.ServerError) as e:
         c.propose(scene, samples=0)
     assert e.value.status == 400 and e.value.field and "samples" in e.value.field, e.value
@@ -571,7 +616,7 @@ def test_real_server_bad_scene(server: str) -> None:
 
 def test_real_server_cancel(server: str) -> None:
     c = spots.Client(server, timeout=30.0)
-    scene = json.loads((SCENES / "dish_rack_small.json").read_text())
+    scene = _served_scene("dish_rack_small.json")
     p = c.propose(scene, exhaustive=True)
     p.cancel()
     try:
@@ -583,3 +628,22 @@ def test_real_server_cancel(server: str) -> None:
     with pytest.raises(spots.ServerError) as e:
         c.proposal("no-such-proposal").state()
     assert (e.value.status, e.value.code) == (404, "not_found")
+
+
+def test_real_server_token_and_busy() -> None:
+    token = "robot-token-0123"
+    with _serving("--token", token, "--queue", "0", "--workers", "1", "--threads", "1") as url:
+        with pytest.raises(spots.ServerError) as e:
+            spots.Client(url).health()
+        assert (e.value.status, e.value.code) == (401, "unauthorized")
+        c = spots.Client(url, token=token, timeout=30.0)
+        scene = _served_scene("dish_rack_medium.json")
+        busy = c.propose(scene, exhaustive=True)  # the one worker; no queue behind it
+        with pytest.raises(spots.ServerError) as e:
+            c.propose(scene, retries=0)
+        assert (e.value.status, e.value.code) == (429, "busy"), e.value
+        assert e.value.retry_after is not None and e.value.retry_after >= 0
+        # Retried after Retry-After, it gets in once the worker is free.
+        later = c.propose(_served_scene("dish_rack_small.json"), retries=30, max_retry_wait=300.0)
+        assert busy.wait(timeout=300.0)["status"] == "done"
+        assert later.wait(timeout=300.0)["status"] == "done"
