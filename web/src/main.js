@@ -558,7 +558,7 @@ let hovered = null; // index into result.candidates, or null
 let selected = null;
 
 const candidates = () => (state && state.status === 'done' && state.result ? state.result.candidates : []);
-const locked = () => !state || state.status !== 'done' || state.choice != null;
+const locked = () => isGone || !state || state.status !== 'done' || state.choice != null;
 
 function setHovered(i) {
   if (hovered === i) return;
@@ -741,7 +741,7 @@ function drawResult3d(result) {
 
 /** Applies a proposal's state; an older revision than the one shown is ignored. */
 function applyState(next) {
-  if (state && next.revision < state.revision) return;
+  if (isGone || (state && next.revision < state.revision)) return;
   state = next;
   const status = next.status;
 
@@ -828,10 +828,11 @@ function showProgress(progress) {
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
+let events = null; // the EventSource
 function follow() {
   const url = new URL(proposalPath('/events'), location.href);
   if (token) url.searchParams.set('access_token', token);
-  const events = new EventSource(url);
+  events = new EventSource(url);
   events.addEventListener('state', (e) => {
     notice(null);
     applyState(JSON.parse(e.data));
@@ -848,18 +849,38 @@ function follow() {
     try {
       applyState(await api(proposalPath()));
     } catch (e) {
-      if (e instanceof ApiError && e.status === 404) {
-        events.close();
-        gone();
-      }
+      if (e instanceof ApiError && e.status === 404) gone();
     }
   });
 }
 
+/** A slow safety net beside the stream: a state it missed, or a proposal deleted while done
+ * (its stream then stays open and silent), shows within this many milliseconds. */
+const RECHECK_MS = 10000;
+
+async function recheck() {
+  for (;;) {
+    await sleep(RECHECK_MS);
+    try {
+      applyState(await api(proposalPath()));
+    } catch (e) {
+      if (e instanceof ApiError && e.status === 404) {
+        gone();
+        return;
+      }
+    }
+  }
+}
+
+let isGone = false;
 function gone() {
+  isGone = true;
+  if (events) events.close();
   ui.statusWord.textContent = 'missing';
   document.body.dataset.status = 'missing';
   message(`No proposal ${proposalId} (it was deleted, or forgotten by the server)`, true);
+  ui.apply.disabled = true;
+  restyle();
 }
 
 /** Without an id: waits for the newest proposal and opens it. */
@@ -900,6 +921,7 @@ async function start() {
     if (e instanceof ApiError && e.status === 404) gone();
     else notice(`Could not load the proposal: ${e.message}`);
   }
+  if (!isGone) recheck();
 }
 
 start();
