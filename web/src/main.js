@@ -33,7 +33,7 @@ class ApiError extends Error {
   }
 }
 
-/** Sends one request to `/v1/...` (same origin), with the token if there is one. */
+/** Sends one request to `v1/...` (same origin, beside the page), with the token if there is one. */
 async function api(path, { method = 'GET', body } = {}) {
   const headers = { Accept: 'application/json' };
   if (token) headers.Authorization = `Bearer ${token}`;
@@ -57,7 +57,8 @@ async function api(path, { method = 'GET', body } = {}) {
   return data;
 }
 
-const proposalPath = (suffix = '') => `/v1/proposals/${encodeURIComponent(proposalId)}${suffix}`;
+// Relative to the page, so that a server behind a reverse proxy's path prefix works too.
+const proposalPath = (suffix = '') => `v1/proposals/${encodeURIComponent(proposalId)}${suffix}`;
 
 // ---------------------------------------------------------------------------------------------
 // The page's elements.
@@ -637,7 +638,9 @@ ui.confirm.addEventListener('click', confirm);
 
 document.addEventListener('keydown', (e) => {
   const t = e.target;
-  if (t instanceof HTMLInputElement || t instanceof HTMLTextAreaElement || e.ctrlKey || e.metaKey || e.altKey) return;
+  // Typing, and Enter on a focused button (which presses that button), are not shortcuts.
+  const typing = t instanceof HTMLInputElement || t instanceof HTMLTextAreaElement || t instanceof HTMLButtonElement;
+  if (typing || e.ctrlKey || e.metaKey || e.altKey) return;
   if (/^[1-9]$/.test(e.key)) {
     select(Number(e.key) - 1);
   } else if (e.key === 'Enter') {
@@ -890,7 +893,7 @@ async function newestProposal() {
   message('Waiting for a proposal…');
   for (;;) {
     try {
-      const list = await api('/v1/proposals');
+      const list = await api('v1/proposals');
       const proposals = (list && list.proposals) || [];
       if (proposals.length) {
         // Newest first, as the server sorts them; sorted again in case.
