@@ -48,6 +48,8 @@ CHROME_FLAGS = [
     "--window-size=1280,800",
 ]
 
+ANSI = re.compile(r"\x1b\[[0-9;]*m")  # colours, if the log has them
+
 T = TypeVar("T")
 
 
@@ -79,17 +81,18 @@ def server() -> Iterator[str]:
     proc = subprocess.Popen(
         [str(cli), "serve", "--addr", "127.0.0.1:0", "--assets", str(REPO / "assets")],
         stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,  # the listening line is on stderr; both are read, in case
         text=True,
     )
-    # A thread drains stderr (so the server never blocks on a full pipe) and hands over lines.
+    # A thread drains the output (so the server never blocks on a full pipe) and hands over
+    # its lines.
     lines: queue.Queue[str | None] = queue.Queue()
     log: list[str] = []
 
     def drain() -> None:
-        assert proc.stderr is not None
-        for line in proc.stderr:
+        assert proc.stdout is not None
+        for line in proc.stdout:
             log.append(line)
             lines.put(line)
         lines.put(None)
@@ -105,7 +108,7 @@ def server() -> Iterator[str]:
                 line = None
             if line is None:
                 pytest.fail(f"spots-cli serve did not say where it listens:\n{''.join(log)}")
-            m = re.search(r"listening on (http://\S+)", line)
+            m = re.search(r"listening on (http://[^\s\x1b]+)", ANSI.sub("", line))
             if m:
                 url = m.group(1).rstrip("/")
         yield url
