@@ -674,16 +674,46 @@ fn resolve_urdf_mesh(
     package_dirs: &[PathBuf],
     roots: &mut BTreeMap<String, Vec<PathBuf>>,
 ) -> Result<PathBuf, String> {
+    let places = urdf_mesh_places(filename, urdf_dir, package_dirs, roots, &is_package)?;
+    if let Some(found) = places.iter().find(|p| p.is_file()) {
+        return Ok(found.clone());
+    }
+    if !filename.starts_with("package://") {
+        let full = places.first().map(|p| p.display().to_string());
+        return Err(format!("mesh file not found: {}", full.unwrap_or_default()));
+    }
+    let list = places
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    Err(format!(
+        "mesh {filename:?} not found; tried {list} (set the geometry's `package_dirs`, \
+         ROS_PACKAGE_PATH or AMENT_PREFIX_PATH)"
+    ))
+}
+
+/// The files a URDF's mesh `filename` may be, in the search order of [`resolve_urdf_mesh`]
+/// (the first that exists is the mesh), without repeats: one file for a `file://` or relative
+/// path, each candidate package folder joined with the path inside the package for
+/// `package://`. `is_pkg(dir, name)` says whether `dir` is package `name` ([`is_package`]
+/// for loading; `confine` asks it without opening a `package.xml` outside the assets folder).
+///
+/// # Errors
+/// A malformed `package://` URL, or a path inside the package that is not relative or
+/// has `..`.
+pub(crate) fn urdf_mesh_places(
+    filename: &str,
+    urdf_dir: &Path,
+    package_dirs: &[PathBuf],
+    roots: &mut BTreeMap<String, Vec<PathBuf>>,
+    is_pkg: &dyn Fn(&Path, &str) -> bool,
+) -> Result<Vec<PathBuf>, String> {
     let Some(rest) = filename.strip_prefix("package://") else {
-        let full = match filename.strip_prefix("file://") {
+        return Ok(vec![match filename.strip_prefix("file://") {
             Some(p) => PathBuf::from(p),
             None => urdf_dir.join(filename),
-        };
-        return if full.is_file() {
-            Ok(full)
-        } else {
-            Err(format!("mesh file not found: {}", full.display()))
-        };
+        }]);
     };
     let Some((name, inner)) = rest
         .split_once('/')
@@ -704,30 +734,24 @@ fn resolve_urdf_mesh(
     }
     let roots = roots
         .entry(name.to_owned())
-        .or_insert_with(|| package_roots(name, urdf_dir, package_dirs));
-    let mut tried: Vec<PathBuf> = Vec::new();
+        .or_insert_with(|| package_roots(name, urdf_dir, package_dirs, is_pkg));
+    let mut places: Vec<PathBuf> = Vec::new();
     for r in roots.iter() {
         let full = r.join(inner);
-        if full.is_file() {
-            return Ok(full);
-        }
-        if !tried.contains(&full) {
-            tried.push(full);
+        if !places.contains(&full) {
+            places.push(full);
         }
     }
-    let list = tried
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
-    Err(format!(
-        "mesh {filename:?} not found; tried {list} (set the geometry's `package_dirs`, \
-         ROS_PACKAGE_PATH or AMENT_PREFIX_PATH)"
-    ))
+    Ok(places)
 }
 
 /// The folders that may be package `name`, in the search order of [`resolve_urdf_mesh`].
-fn package_roots(name: &str, urdf_dir: &Path, package_dirs: &[PathBuf]) -> Vec<PathBuf> {
+fn package_roots(
+    name: &str,
+    urdf_dir: &Path,
+    package_dirs: &[PathBuf],
+    is_pkg: &dyn Fn(&Path, &str) -> bool,
+) -> Vec<PathBuf> {
     let env_dirs = |var: &str| -> Vec<PathBuf> {
         std::env::var_os(var)
             .map(|v| {
@@ -744,7 +768,7 @@ fn package_roots(name: &str, urdf_dir: &Path, package_dirs: &[PathBuf]) -> Vec<P
         .cloned()
         .chain(env_dirs("ROS_PACKAGE_PATH"))
     {
-        if is_package(&d, name) {
+        if is_pkg(&d, name) {
             roots.push(d.clone());
         }
         roots.push(d.join(name));
@@ -753,7 +777,7 @@ fn package_roots(name: &str, urdf_dir: &Path, package_dirs: &[PathBuf]) -> Vec<P
         roots.push(p.join("share").join(name));
     }
     for a in urdf_dir.ancestors().take(8) {
-        if is_package(a, name) {
+        if is_pkg(a, name) {
             roots.push(a.to_path_buf());
         }
     }
@@ -763,7 +787,7 @@ fn package_roots(name: &str, urdf_dir: &Path, package_dirs: &[PathBuf]) -> Vec<P
 
 /// Whether `dir` is ROS package `name`: it is named so, or its `package.xml` (read up to
 /// 1 MiB) has `<name>name</name>`.
-fn is_package(dir: &Path, name: &str) -> bool {
+pub(crate) fn is_package(dir: &Path, name: &str) -> bool {
     if dir.file_name().is_some_and(|n| n == name) && dir.is_dir() {
         return true;
     }

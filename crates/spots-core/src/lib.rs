@@ -9,7 +9,8 @@
 //! [`scene`]/[`load`] -> [`prepare`] -> [`candidates`] -> [`refine`] (which are simulated)
 //! -> [`rollout`] (judged by
 //! [`stability`]) -> [`rewards`] -> [`density`] -> samples, all tied together by
-//! [`pipeline::verify`].
+//! [`pipeline::verify`]. A scene that comes from a client rather than a file is first kept to
+//! one assets folder by [`confine`].
 //!
 //! Conventions: SI units, world z up, quaternions `[w, x, y, z]` (scalar first, MuJoCo's
 //! order; not ROS's `[x, y, z, w]`). No global state, no printing, no file writes
@@ -17,6 +18,7 @@
 
 pub mod candidates;
 pub mod caught;
+pub mod confine;
 pub mod density;
 pub mod error;
 pub mod geometry;
