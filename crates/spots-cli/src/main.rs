@@ -9,6 +9,7 @@ mod bench;
 mod compare;
 mod plot;
 mod reason;
+mod serve;
 mod truth;
 mod verify;
 
@@ -45,6 +46,9 @@ enum Command {
     /// overhangs, friction slopes, faceted and concave meshes, stacked supports, symmetric
     /// targets), run on every engine; accuracy, false accepts and rejects, agreement.
     Truth(truth::TruthArgs),
+    /// The operator station: an HTTP API and a live 3D web page where an operator picks the
+    /// pose a robot places its object at (docs/serve.md).
+    Serve(serve::ServeArgs),
     /// Print the scene format's JSON Schema.
     Schema,
     /// (debug) Write a scene's compiled MuJoCo model and its placed start poses, for
@@ -195,6 +199,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => done(compare::run(&a)),
         Command::Bench(a) => done(bench::run(&a)),
         Command::Truth(a) => done(truth::run(&a)),
+        Command::Serve(a) => done(serve::run(&a)),
         #[cfg(feature = "mujoco")]
         Command::MujocoExport(a) => done(compare::export(&a)),
         Command::Schema => done(print_out(&spots_core::schema::scene_schema_json())),

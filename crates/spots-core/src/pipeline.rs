@@ -206,8 +206,24 @@ pub fn verify(
     opts: &VerifyOptions,
     progress: &(dyn Fn(ProgressEvent) + Sync),
 ) -> Result<VerifyRun, SpotsError> {
+    verify_observed(src, backend, opts, progress, &|_| {})
+}
+
+/// [`verify`], calling `prepared` with the prepared scene as soon as it is ready, before the
+/// reasoner and the rollouts run (a server draws the scene while the physics runs).
+///
+/// # Errors
+/// As [`verify`].
+pub fn verify_observed(
+    src: &SceneSource,
+    backend: &dyn PhysicsBackend,
+    opts: &VerifyOptions,
+    progress: &(dyn Fn(ProgressEvent) + Sync),
+    prepared: &dyn Fn(&PreparedScene),
+) -> Result<VerifyRun, SpotsError> {
     let t0 = Instant::now();
     let query = Query::prepare(src, backend, opts)?;
+    prepared(&query.scene);
     // Reasoning first: a reasoner that cannot run fails the query before the physics.
     let (reasoning, reasonable) = in_file(reason(src, &query.scene, opts), src)?;
     let tr = Instant::now();
@@ -1124,6 +1140,125 @@ pub fn resample(
     result.reasoning = None;
     result.params = params;
     Ok(result)
+}
+
+/// Ranks the receptacles of a finished run again for another instruction and draws its
+/// samples again ([`resample`]): no candidate is re-simulated, since the rollouts do not
+/// depend on the reasoning; only the newly drawn poses' confirmation rollouts run. `src`
+/// is the scene the run was made from. The result's `reasoning` is the new ranking.
+///
+/// # Errors
+/// [`SpotsError::Scene`] when the scene has no receptacles (or unlabelled ones),
+/// [`SpotsError::Reasoner`] when the reasoner fails, density and backend errors.
+pub fn rerank(
+    run: &VerifyRun,
+    src: &SceneSource,
+    backend: &dyn PhysicsBackend,
+    chooser: SharedChooser,
+    instruction: &str,
+) -> Result<VerifyResult, SpotsError> {
+    let opts = VerifyOptions {
+        chooser: Some(chooser),
+        instruction: Some(instruction.to_owned()),
+        ..VerifyOptions::default()
+    };
+    let (record, reasonable) = in_file(reason(src, &run.scene, &opts), src)?;
+    let mut result = resample(run, backend, run.result.params.beta, reasonable.as_ref())?;
+    result.reasoning = record;
+    Ok(result)
+}
+
+/// The verdict on a pose that was not one of the run's candidates (an operator's nudge).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PoseCheck {
+    /// True when the pose starts clear of everything, its rollout is stable and every one of
+    /// its `params.confirmations` confirmation rollouts is stable too.
+    pub stable: bool,
+    /// Why not, when it is not stable; empty otherwise.
+    pub reason: String,
+    /// Stability reward `r_s` of its rollout (0 when not stable).
+    pub stability: f64,
+    /// Largest tilt of its rollout, degrees.
+    pub max_tilt_deg: f64,
+    /// Largest drift of its rollout, metres.
+    pub max_drift: f64,
+}
+
+/// Simulates a pose of the target as the run simulated its candidates: it must start clear
+/// of the environment (no interpenetration deeper than
+/// [`crate::prepare::PENETRATION_TOLERANCE`]), pass one rollout with the scene's
+/// perturbations, and pass every confirmation rollout ([`rollout::confirm_all`]). The
+/// rollouts are seeded as a candidate with index `tested.len()` would be. `quaternion` is
+/// `[w, x, y, z]` and must have unit norm within 1e-3.
+///
+/// # Errors
+/// [`SpotsError::Scene`] (field `pose`) for a non-finite position or a quaternion that is
+/// not a unit quaternion; backend errors.
+pub fn check_pose(
+    run: &VerifyRun,
+    backend: &dyn PhysicsBackend,
+    position: [f64; 3],
+    quaternion: [f64; 4],
+) -> Result<PoseCheck, SpotsError> {
+    use crate::math::{DQuat, DVec3, Pose};
+    if position.iter().chain(&quaternion).any(|v| !v.is_finite()) {
+        return Err(
+            crate::SceneError::new("pose", "position and quaternion must be finite").into(),
+        );
+    }
+    let norm = quaternion.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Err(crate::SceneError::new(
+            "pose.quaternion",
+            format!("must be a unit quaternion [w, x, y, z]; its norm is {norm}"),
+        )
+        .into());
+    }
+    let [w, x, y, z] = quaternion.map(|v| v / norm);
+    let pose = Pose::new(DVec3::from_array(position), DQuat::from_xyzw(x, y, z, w));
+    let scene = &run.scene;
+    let params = &run.result.params;
+    let pp = crate::geometry::to_ppose(&pose);
+    let blocked = std::iter::once((parry3d::math::Pose::IDENTITY, &scene.static_shape))
+        .chain(scene.loose_shapes.iter().map(|(p, s)| (*p, s)))
+        .any(|(op, os)| crate::prepare::penetrates(&pp, &scene.target_shape, &op, os));
+    let no = |reason: &str| PoseCheck {
+        stable: false,
+        reason: reason.to_owned(),
+        stability: 0.0,
+        max_tilt_deg: 0.0,
+        max_drift: 0.0,
+    };
+    if blocked {
+        return Ok(no("the pose interpenetrates the environment"));
+    }
+    let world = backend.build_world(scene)?;
+    let index = run.result.tested.len();
+    let sched = rollout::Schedule::new(world.timestep(), params);
+    let kicks = rollout::kicks(params.seed, index, params, &sched);
+    let mut sim = world.new_sim()?;
+    let r = rollout::run_one(sim.as_mut(), &pose, &kicks, &sched, params, &scene.symmetry)?;
+    let mut check = PoseCheck {
+        stable: r.stable,
+        reason: String::new(),
+        stability: r.reward,
+        max_tilt_deg: r.max_tilt_deg,
+        max_drift: r.max_drift,
+    };
+    if !r.stable {
+        let end = serde_json::to_value(r.end)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default();
+        check.reason = format!("its rollout ended {end}");
+        return Ok(check);
+    }
+    let ok = rollout::confirm_all(world.as_ref(), &[(index, pose)], params, &scene.symmetry)?;
+    if !ok.iter().all(|b| *b) {
+        check.stable = false;
+        check.reason = "a confirmation rollout was not stable".to_owned();
+    }
+    Ok(check)
 }
 
 /// Every rollout keeps its pose trajectory (for the recording and the report): bound the

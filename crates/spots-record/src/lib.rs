@@ -13,6 +13,7 @@
 //! | `/density` | `foxglove.PointCloud` | the density at each stable candidate (`density`, 1/m³), heat-coloured |
 //! | `/reasoning` | `foxglove.Log` | the reasoner's instruction, choice, ranking, prompt and reply |
 //! | `/result` | `foxglove.SceneUpdate` | the returned candidates as numbered target ghosts |
+//! | `/choice` | `foxglove.Log` | the operator's choice (`spots-cli serve`), only when [`RecordOptions::choice`] is set |
 //!
 //! The clock is simulated time: every rollout starts at `t = 0` (log time 0 ns), and the
 //! static topics are logged at 0. A metadata record named `spots` holds the SPOTS
@@ -49,8 +50,8 @@ use spots_core::VerifyRun;
 pub use convert::heat_rgb;
 pub use select::{Role, recorded_rollouts};
 pub use write::{
-    CANDIDATE_FIELDS, END_REASONS, WORLD, candidate_position, end_code, end_name, reasoning_logs,
-    redact, rollout_frame,
+    CANDIDATE_FIELDS, END_REASONS, WORLD, candidate_position, end_code, end_name, log_run,
+    reasoning_logs, redact, rollout_frame,
 };
 
 /// The topics a recording has, in the order they are written.
@@ -79,6 +80,8 @@ pub struct RecordOptions {
     /// become one log line each; keys naming secrets (`api_key`, `authorization`,
     /// `password`, `secret`) are dropped at any depth.
     pub reasoning: Option<serde_json::Value>,
+    /// The operator's choice (`spots-cli serve`), logged as JSON on `/choice`.
+    pub choice: Option<serde_json::Value>,
 }
 
 impl Default for RecordOptions {
@@ -87,6 +90,7 @@ impl Default for RecordOptions {
             scene_file: None,
             rejected_rollouts: 5,
             reasoning: None,
+            choice: None,
         }
     }
 }

@@ -125,11 +125,24 @@ where
             error: Arc::clone(&error),
         })
         .map_err(fail)?;
-    let res = &run.result;
     handle
         .write_metadata(METADATA_NAME, metadata(run, opts, scene_sha256))
         .map_err(fail)?;
 
+    let summary = log_run(&ctx, run, opts);
+
+    let writer = handle.close().map_err(fail)?;
+    if let Some(e) = error.lock().ok().and_then(|mut l| l.take()) {
+        return Err(RecordError::Stream(e));
+    }
+    Ok((writer.inner, summary))
+}
+
+/// Logs every topic of `run` to the channels of `ctx` (any sink: the MCAP writer of
+/// [`crate::record`], or a live Foxglove WebSocket server), messages stamped as in a
+/// recording. With [`RecordOptions::choice`], also the operator's choice on `/choice`.
+pub fn log_run(ctx: &Arc<Context>, run: &VerifyRun, opts: &RecordOptions) -> RecordSummary {
+    let res = &run.result;
     let rollouts = recorded_rollouts(res, opts.rejected_rollouts);
     let mut n = Counter::default();
     let mut skipped = 0;
@@ -194,19 +207,21 @@ where
     let result_ch = ctx.channel_builder("/result").build::<SceneUpdate>();
     n.log(&result_ch, &result_update(run), 0.0);
 
-    let writer = handle.close().map_err(fail)?;
-    if let Some(e) = error.lock().ok().and_then(|mut l| l.take()) {
-        return Err(RecordError::Stream(e));
+    // /choice
+    if let Some(choice) = &opts.choice {
+        let ch = ctx.channel_builder("/choice").build::<Log>();
+        n.log(
+            &ch,
+            &log(Level::Info, "choice", redact(choice).to_string()),
+            0.0,
+        );
     }
-    Ok((
-        writer.inner,
-        RecordSummary {
-            messages: n.0,
-            rollouts,
-            skipped_parts: skipped,
-            bytes: 0,
-        },
-    ))
+    RecordSummary {
+        messages: n.0,
+        rollouts,
+        skipped_parts: skipped,
+        bytes: 0,
+    }
 }
 
 fn metadata(

@@ -112,6 +112,9 @@ fn recording_reads_back_with_the_runs_values() {
         scene_file: Some(f.scene_file.clone()),
         rejected_rollouts: 3,
         reasoning: Some(reasoning()),
+        choice: Some(
+            serde_json::json!({"index": 1, "source": "candidate", "api_key": "sk-choice-secret"}),
+        ),
     };
     let summary = spots_record::record(&f.run, &out, &opts).expect("record");
     let bytes = std::fs::read(&out).expect("read back");
@@ -144,6 +147,7 @@ fn recording_reads_back_with_the_runs_values() {
     }
     let expect = [
         ("/candidates", "foxglove.PointCloud"),
+        ("/choice", "foxglove.Log"),
         ("/density", "foxglove.PointCloud"),
         ("/reasoning", "foxglove.Log"),
         ("/result", "foxglove.SceneUpdate"),
@@ -361,6 +365,9 @@ fn recording_reads_back_with_the_runs_values() {
     assert!(logs.iter().any(|l| l.name == "reasoning/prompt"));
     assert!(logs.iter().all(|l| !l.message.contains("sk-DO-NOT-RECORD")));
     assert!(!bytes.windows(16).any(|w| w == b"sk-DO-NOT-RECORD"));
+    // The operator's choice: logged on /choice, without the key.
+    assert!(bytes.windows(11).any(|w| w == br#""index":1,"#));
+    assert!(!bytes.windows(16).any(|w| w == b"sk-choice-secret"));
 
     // Metadata: version, backend, seed, params, the scene file's hash.
     assert_eq!(s.metadata_indexes.len(), 1);

@@ -1,0 +1,253 @@
+//! The JSON bodies of the operator station's API, version 1 (docs/serve.md).
+
+use serde::{Deserialize, Serialize};
+
+#[cfg(feature = "openapi")]
+use utoipa::ToSchema;
+
+/// `POST /v1/proposals`: a scene (format v1, inline) and optional overrides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ProposalRequest {
+    /// The scene, exactly as a scene file holds it (docs/scene-format.md).
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
+    pub scene: serde_json::Value,
+    /// Overrides of the scene's parameters.
+    #[serde(default)]
+    pub options: ProposalOptions,
+}
+
+/// Per-proposal overrides; every field is optional.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ProposalOptions {
+    /// Physics backend: `rapier` (default) or `mujoco` when the server has it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backend: Option<String>,
+    /// Random seed (overrides `params.seed`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Poses to return, 1 to 64 (overrides `params.samples`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// `embedded`, `llm`, `llm-strict` or `none` (default: embedded when the scene has
+    /// receptacles).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reasoner: Option<String>,
+    /// The operator's preference (overrides the scene's `instruction`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub instruction: Option<String>,
+    /// Simulate every candidate instead of coarse to fine.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exhaustive: Option<bool>,
+}
+
+/// The answer to `POST /v1/proposals`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct Created {
+    /// The new proposal's id.
+    pub id: String,
+}
+
+/// Where a proposal is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Waiting for a worker.
+    Queued,
+    /// The physics is running.
+    Running,
+    /// Finished: `result` is set.
+    Done,
+    /// Failed: `error` says why.
+    Failed,
+    /// Cancelled (`DELETE`).
+    Cancelled,
+}
+
+impl Status {
+    /// True for `done`, `failed` and `cancelled`: nothing more will run.
+    pub fn is_final(self) -> bool {
+        matches!(self, Status::Done | Status::Failed | Status::Cancelled)
+    }
+}
+
+/// How far the physics is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct Progress {
+    /// Candidates that get a verdict so far (grows while coarse to fine refines).
+    pub candidates: usize,
+    /// Rollouts finished.
+    pub simulated: usize,
+}
+
+/// An error answer's body: `{"error": {...}}`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct ErrorBody {
+    /// What went wrong.
+    pub error: ErrorInfo,
+}
+
+/// What went wrong, as the CLI would say it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct ErrorInfo {
+    /// `bad_input`, `unauthorized`, `not_found`, `conflict`, `too_large`, `rejected`,
+    /// `busy`, `runtime` or `cancelled`.
+    pub code: String,
+    /// The JSON path of the bad field, when one is to blame (`scene.objects[2].geometry`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// The message.
+    pub message: String,
+}
+
+/// Where the chosen pose came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum ChoiceSource {
+    /// One of the returned candidates.
+    Candidate,
+    /// A pose the operator nudged, simulated and confirmed by the server first.
+    Pose,
+}
+
+/// The operator's choice: where the robot puts the object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct Choice {
+    /// Where it came from.
+    pub source: ChoiceSource,
+    /// Index into the result's `candidates`, for [`ChoiceSource::Candidate`].
+    pub index: Option<usize>,
+    /// Position of the target's frame in the world, metres.
+    pub position: [f64; 3],
+    /// Orientation `[w, x, y, z]` (scalar first, MuJoCo's order).
+    pub quaternion: [f64; 4],
+    /// Always `"wxyz"`: the order of `quaternion`.
+    pub quaternion_order: String,
+    /// The same orientation as `[x, y, z, w]` (ROS's `geometry_msgs/Quaternion` order).
+    pub quaternion_xyzw: [f64; 4],
+    /// Stability reward `r_s` of the pose's rollout.
+    pub stability: f64,
+    /// The receptacle it is in, when known.
+    pub receptacle: Option<String>,
+    /// When it was chosen, milliseconds since the Unix epoch.
+    pub chosen_ms: u64,
+}
+
+impl Choice {
+    /// The orientation `[w, x, y, z]` (scalar first).
+    pub fn quaternion_wxyz(&self) -> [f64; 4] {
+        self.quaternion
+    }
+
+    /// The orientation `[x, y, z, w]`, for ROS.
+    pub fn quaternion_xyzw(&self) -> [f64; 4] {
+        let [w, x, y, z] = self.quaternion;
+        [x, y, z, w]
+    }
+}
+
+/// A pose in a request: position (m) and quaternion `[w, x, y, z]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PoseIn {
+    /// Position, metres.
+    pub position: [f64; 3],
+    /// Orientation `[w, x, y, z]` (scalar first), unit norm.
+    pub quaternion: [f64; 4],
+}
+
+/// `POST /v1/proposals/{id}/choice`: exactly one of `index` and `pose`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ChoiceRequest {
+    /// A returned candidate (0-based index into `result.candidates`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub index: Option<usize>,
+    /// A pose of the operator's own, verified before it is accepted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<PoseIn>,
+}
+
+/// `POST /v1/proposals/{id}/instruction`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct InstructionRequest {
+    /// The new instruction ("no, sort by colour").
+    pub instruction: String,
+}
+
+/// A proposal's whole state (`GET /v1/proposals/{id}`, and the `state` event).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct ProposalState {
+    /// Its id.
+    pub id: String,
+    /// Where it is.
+    pub status: Status,
+    /// How far the physics is.
+    pub progress: Progress,
+    /// The instruction the result was ranked for.
+    pub instruction: String,
+    /// Grows by one with every change but progress.
+    pub revision: u64,
+    /// Exactly `spots-cli verify --json`'s result, once `done`.
+    #[cfg_attr(feature = "openapi", schema(value_type = Option<Object>))]
+    pub result: Option<serde_json::Value>,
+    /// Why it failed.
+    pub error: Option<ErrorInfo>,
+    /// The operator's choice, once made.
+    pub choice: Option<Choice>,
+}
+
+/// One line of `GET /v1/proposals`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct ProposalSummary {
+    /// Its id.
+    pub id: String,
+    /// Where it is.
+    pub status: Status,
+    /// The target's label (or name).
+    pub target: String,
+    /// When it was proposed, milliseconds since the Unix epoch.
+    pub created_ms: u64,
+    /// Whether the operator has chosen.
+    pub chosen: bool,
+}
+
+/// `GET /v1/proposals`: newest first.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct ProposalList {
+    /// The stored proposals.
+    pub proposals: Vec<ProposalSummary>,
+}
+
+/// `GET /v1/health`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct Health {
+    /// `ok`.
+    pub status: String,
+    /// SPOTS version.
+    pub version: String,
+    /// The physics backends this server has.
+    pub backends: Vec<String>,
+    /// Proposals waiting for a worker.
+    pub queued: usize,
+    /// Proposals running.
+    pub running: usize,
+}

@@ -1,0 +1,166 @@
+//! Load benchmark of the operator station (a bench command, not a timed test):
+//! `cargo bench -p spots-serve --bench load`.
+//!
+//! `SPOTS_LOAD_CLIENTS` robots (default 32) at once each propose a small scene
+//! (tests/scenes/box_on_plane.json, no reasoner), wait for its result, and long-poll for the
+//! operator's choice; a scripted operator chooses candidate 0 of each as soon as it is done.
+//! `SPOTS_LOAD_ROUNDS` (default 2) rounds of that. It reports throughput, the p50 and p99
+//! latency from proposal to result and from proposal to the robot holding the choice, and
+//! checks that no proposal is lost or answered twice. Everything is on 127.0.0.1 and bounded:
+//! the whole run stops after 300 s.
+
+use std::collections::HashSet;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use spots_client::{AsyncClient, ProposalOptions};
+
+fn env_usize(name: &str, default: usize, max: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+        .clamp(1, max)
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((sorted.len() as f64 - 1.0) * p).round() as usize;
+    sorted[k.min(sorted.len() - 1)]
+}
+
+struct Outcome {
+    id: String,
+    to_result: f64,
+    to_choice: f64,
+    index: Option<usize>,
+}
+
+async fn robot(c: AsyncClient, scene: serde_json::Value) -> Result<Outcome, String> {
+    let opts = ProposalOptions {
+        reasoner: Some("none".to_owned()),
+        ..ProposalOptions::default()
+    };
+    let t0 = Instant::now();
+    let id = c.propose(&scene, &opts).await.map_err(|e| e.to_string())?;
+    let operator = {
+        let c = c.clone();
+        let id = id.clone();
+        // The scripted operator: choose candidate 0 once the result is there.
+        tokio::spawn(async move {
+            c.wait_done(&id, Duration::from_secs(120)).await?;
+            let done = t0.elapsed().as_secs_f64();
+            c.choose(&id, 0).await.map(|_| done)
+        })
+    };
+    let choice = c
+        .wait_for_choice(&id, Duration::from_secs(120))
+        .await
+        .map_err(|e| e.to_string())?;
+    let to_choice = t0.elapsed().as_secs_f64();
+    let to_result = operator
+        .await
+        .map_err(|e| e.to_string())?
+        .map_err(|e| e.to_string())?;
+    Ok(Outcome {
+        id,
+        to_result,
+        to_choice,
+        index: choice.index,
+    })
+}
+
+fn main() {
+    let clients = env_usize("SPOTS_LOAD_CLIENTS", 32, 256);
+    let rounds = env_usize("SPOTS_LOAD_ROUNDS", 2, 100);
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let text = std::fs::read_to_string(repo.join("tests/scenes/box_on_plane.json"))
+        .expect("tests/scenes/box_on_plane.json");
+    let scene: serde_json::Value = serde_json::from_str(&text).expect("scene JSON");
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    rt.block_on(async move {
+        let config = spots_serve::Config {
+            addr: "127.0.0.1:0".parse().expect("addr"),
+            queue: clients,
+            keep: clients * rounds + 16,
+            ..spots_serve::Config::default()
+        };
+        let listener = tokio::net::TcpListener::bind(config.addr)
+            .await
+            .expect("bind");
+        let base = format!("http://{}", listener.local_addr().expect("addr"));
+        let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+        let server = tokio::spawn(spots_serve::serve(config, listener, async {
+            let _ = stopped.await;
+        }));
+        let c = AsyncClient::new(&base).expect("client");
+        let t0 = Instant::now();
+        let mut outcomes = Vec::new();
+        let mut failures = Vec::new();
+        for _ in 0..rounds {
+            let tasks: Vec<_> = (0..clients)
+                .map(|_| tokio::spawn(robot(c.clone(), scene.clone())))
+                .collect();
+            for t in tasks {
+                match tokio::time::timeout(Duration::from_secs(300), t).await {
+                    Ok(Ok(Ok(o))) => outcomes.push(o),
+                    Ok(Ok(Err(e))) => failures.push(e),
+                    Ok(Err(e)) => failures.push(e.to_string()),
+                    Err(_) => failures.push("timed out".to_owned()),
+                }
+            }
+        }
+        let wall = t0.elapsed().as_secs_f64();
+        let _ = stop.send(());
+        let _ = server.await;
+        let total = clients * rounds;
+        let ids: HashSet<&str> = outcomes.iter().map(|o| o.id.as_str()).collect();
+        let mut res: Vec<f64> = outcomes.iter().map(|o| o.to_result).collect();
+        let mut cho: Vec<f64> = outcomes.iter().map(|o| o.to_choice).collect();
+        res.sort_by(f64::total_cmp);
+        cho.sort_by(f64::total_cmp);
+        let wrong = outcomes.iter().filter(|o| o.index != Some(0)).count();
+        println!(
+            "load: {clients} concurrent clients x {rounds} rounds = {total} proposals on 127.0.0.1"
+        );
+        println!(
+            "  completed {} , failed {}, distinct ids {}, wrong choice {}",
+            outcomes.len(),
+            failures.len(),
+            ids.len(),
+            wrong
+        );
+        println!(
+            "  lost {} , answered twice {}",
+            total - outcomes.len(),
+            outcomes.len() - ids.len()
+        );
+        println!(
+            "  wall {wall:.2} s, throughput {:.1} proposals/s",
+            outcomes.len() as f64 / wall
+        );
+        println!(
+            "  proposal -> result: p50 {:.3} s, p99 {:.3} s",
+            percentile(&res, 0.5),
+            percentile(&res, 0.99)
+        );
+        println!(
+            "  proposal -> choice at the robot: p50 {:.3} s, p99 {:.3} s",
+            percentile(&cho, 0.5),
+            percentile(&cho, 0.99)
+        );
+        for f in failures.iter().take(5) {
+            println!("  failure: {f}");
+        }
+        assert!(
+            failures.is_empty() && ids.len() == total && wrong == 0,
+            "proposals lost, failed or answered wrongly"
+        );
+    });
+}

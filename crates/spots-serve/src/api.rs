@@ -1,0 +1,522 @@
+//! The `/v1` handlers (docs/serve.md, "Endpoints").
+
+use std::convert::Infallible;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::StatusCode;
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use futures_util::stream::Stream;
+use spots_client::{
+    Choice, ChoiceRequest, ChoiceSource, Created, Health, InstructionRequest, ProposalList,
+    ProposalRequest, ProposalState, Status,
+};
+
+use crate::store::{AppState, Inner, Proposal, lock, now_ms};
+use crate::{ApiError, limits};
+
+type Shared = State<Arc<AppState>>;
+
+/// The body as bytes; over `--max-body` is 413.
+fn body(b: Result<Bytes, BytesRejection>, state: &AppState) -> Result<Bytes, ApiError> {
+    b.map_err(|r| {
+        if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::too_large(state.config.max_body)
+        } else {
+            ApiError::bad_input("(body)", r.body_text())
+        }
+    })
+}
+
+/// Parses a JSON body strictly (unknown fields, duplicate keys), naming the field.
+fn parse<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    let text = std::str::from_utf8(bytes)
+        .map_err(|_| ApiError::bad_input("(body)", "is not UTF-8 text"))?;
+    spots_core::load::parse_json(text).map_err(|e| {
+        let field = if e.field.starts_with('(') {
+            "(body)".to_owned()
+        } else {
+            e.field.clone()
+        };
+        ApiError::bad_input(field, e.message)
+    })
+}
+
+/// `GET /v1/health`.
+pub(crate) async fn health(State(state): Shared) -> Json<Health> {
+    Json(Health {
+        status: "ok".to_owned(),
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+        backends: spots_physics::backend_names()
+            .into_iter()
+            .map(str::to_owned)
+            .collect(),
+        queued: state.queued.load(Ordering::SeqCst),
+        running: state.running.load(Ordering::SeqCst),
+    })
+}
+
+/// `GET /v1/openapi.json`.
+pub(crate) async fn openapi() -> Response {
+    (
+        [(axum::http::header::CONTENT_TYPE, "application/json")],
+        crate::openapi::json(),
+    )
+        .into_response()
+}
+
+/// Unknown `/v1` paths.
+pub(crate) async fn not_found(uri: axum::http::Uri) -> ApiError {
+    ApiError::not_found(format!("no endpoint {} (docs/serve.md)", uri.path()))
+}
+
+/// `GET /v1/proposals`.
+pub(crate) async fn list(State(state): Shared) -> Json<ProposalList> {
+    Json(ProposalList {
+        proposals: state.list().iter().map(|p| p.summary()).collect(),
+    })
+}
+
+/// Checks a request's scene and options and makes the proposal (not yet queued).
+fn make_proposal(state: &AppState, req: ProposalRequest) -> Result<Proposal, ApiError> {
+    let o = &req.options;
+    let backend = o.backend.clone().unwrap_or_else(|| "rapier".to_owned());
+    if spots_physics::backend_by_name(&backend).is_none() {
+        return Err(ApiError::bad_input(
+            "options.backend",
+            format!(
+                "unknown backend {backend:?}; this server has: {}",
+                spots_physics::backend_names().join(", ")
+            ),
+        ));
+    }
+    if let Some(n) = o.samples
+        && !(1..=limits::MAX_SAMPLES).contains(&n)
+    {
+        return Err(ApiError::bad_input(
+            "options.samples",
+            format!("{n} is out of range 1 to {}", limits::MAX_SAMPLES),
+        ));
+    }
+    if let Some(i) = &o.instruction
+        && i.chars().count() > limits::MAX_INSTRUCTION
+    {
+        return Err(ApiError::bad_input(
+            "options.instruction",
+            format!("longer than {} characters", limits::MAX_INSTRUCTION),
+        ));
+    }
+    if let Some(r) = &o.reasoner
+        && spots_reason::scene::ReasonerKind::parse(r).is_none()
+    {
+        return Err(ApiError::bad_input(
+            "options.reasoner",
+            format!("expected embedded, llm, llm-strict or none, got {r:?}"),
+        ));
+    }
+    // The scene, parsed and checked as a scene file is, with its fields under `scene.`.
+    let text = serde_json::to_string(&req.scene)
+        .map_err(|e| ApiError::bad_input("scene", e.to_string()))?;
+    // Files only inside --assets, checked before anything reads the file system.
+    let src = spots_core::confine::parse_confined(&text, state.assets.as_ref())
+        .map_err(|e| ApiError::scene(&e))?;
+    let reasoner = match &o.reasoner {
+        Some(r) => r.clone(),
+        None => match spots_reason::scene::default_kind(&src.scene) {
+            spots_reason::scene::ReasonerKind::Embedded => "embedded".to_owned(),
+            _ => "none".to_owned(),
+        },
+    };
+    let target = if src.scene.target.label.trim().is_empty() {
+        src.scene.target.name.clone()
+    } else {
+        src.scene.target.label.clone()
+    };
+    let instruction = o
+        .instruction
+        .clone()
+        .unwrap_or_else(|| src.scene.instruction.clone());
+    Ok(Proposal {
+        id: state.new_id(),
+        created_ms: now_ms(),
+        target,
+        src,
+        options: req.options,
+        backend,
+        reasoner,
+        cancel: Arc::new(AtomicBool::new(false)),
+        removed: AtomicBool::new(false),
+        candidates: AtomicUsize::new(0),
+        simulated: AtomicUsize::new(0),
+        inner: std::sync::Mutex::new(Inner {
+            status: Status::Queued,
+            instruction,
+            revision: 0,
+            result: None,
+            run: None,
+            error: None,
+            choice: None,
+            geometry: None,
+        }),
+        tick: tokio::sync::watch::Sender::new(0),
+        busy: tokio::sync::Mutex::new(()),
+    })
+}
+
+/// `POST /v1/proposals`.
+pub(crate) async fn propose(
+    State(state): Shared,
+    b: Result<Bytes, BytesRejection>,
+) -> Result<(StatusCode, Json<Created>), ApiError> {
+    let bytes = body(b, &state)?;
+    let req: ProposalRequest = parse(&bytes)?;
+    // Parsing and validating a scene may read its meshes: off the async threads.
+    let st = Arc::clone(&state);
+    let p = tokio::task::spawn_blocking(move || make_proposal(&st, req))
+        .await
+        .map_err(|e| ApiError::runtime(format!("checking the proposal: {e}")))??;
+    let p = Arc::new(p);
+    state.submit(Arc::clone(&p))?;
+    tracing::info!(id = %p.id, target = %p.target, backend = %p.backend, "proposed");
+    Ok((StatusCode::ACCEPTED, Json(Created { id: p.id.clone() })))
+}
+
+/// `GET /v1/proposals/{id}`.
+pub(crate) async fn state(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Json<ProposalState>, ApiError> {
+    Ok(Json(state.get(&id)?.state()))
+}
+
+/// `GET /v1/proposals/{id}/geometry`.
+pub(crate) async fn geometry(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let p = state.get(&id)?;
+    let g = lock(&p.inner).geometry.clone();
+    match g {
+        Some(g) => Ok(Json(g.as_ref().clone()).into_response()),
+        None => Err(ApiError::not_found(format!(
+            "proposal {id:?} has no geometry yet: its scene is not prepared"
+        ))),
+    }
+}
+
+/// `DELETE /v1/proposals/{id}`.
+pub(crate) async fn cancel(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Json<ProposalState>, ApiError> {
+    let p = state.remove(&id)?;
+    tracing::info!(id = %id, "cancelled");
+    Ok(Json(p.state()))
+}
+
+/// `GET /v1/proposals/{id}/events`: `state` on every revision, `progress` in between, and
+/// a last `deleted` when the proposal is deleted or forgotten.
+pub(crate) async fn events(
+    State(state): Shared,
+    Path(id): Path<String>,
+) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
+    let p = state.get(&id)?;
+    let rx = p.tick.subscribe();
+    // (proposal, receiver, last revision sent, last progress sent, done)
+    let start = (p, rx, None::<u64>, None::<spots_client::Progress>, false);
+    let stream = futures_util::stream::unfold(start, |(p, mut rx, rev, prog, done)| async move {
+        if done {
+            return None;
+        }
+        loop {
+            let s = p.state();
+            if rev != Some(s.revision) {
+                let ev = Event::default().event("state").json_data(&s).ok()?;
+                return Some((Ok(ev), (p, rx, Some(s.revision), Some(s.progress), false)));
+            }
+            if p.removed.load(Ordering::SeqCst) {
+                // Deleted or forgotten: say so, and end the stream.
+                let ev = Event::default()
+                    .event("deleted")
+                    .json_data(serde_json::json!({"id": s.id}))
+                    .ok()?;
+                return Some((Ok(ev), (p, rx, rev, prog, true)));
+            }
+            if prog != Some(s.progress) {
+                let ev = Event::default()
+                    .event("progress")
+                    .json_data(s.progress)
+                    .ok()?;
+                return Some((Ok(ev), (p, rx, rev, Some(s.progress), false)));
+            }
+            // Coalesce bursts of progress: at most about 20 events a second.
+            if rx.changed().await.is_err() {
+                return None;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    });
+    Ok(Sse::new(stream).keep_alive(KeepAlive::default()))
+}
+
+/// Takes the finished run of `p`, or 409.
+fn finished_run(p: &Proposal) -> Result<Arc<spots_core::VerifyRun>, ApiError> {
+    let i = lock(&p.inner);
+    match (&i.run, i.status) {
+        (Some(r), Status::Done) => Ok(Arc::clone(r)),
+        (_, s) => Err(ApiError::conflict(format!(
+            "proposal {} is {}: it has no result yet",
+            p.id,
+            serde_json::to_value(s)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_owned))
+                .unwrap_or_default()
+        ))),
+    }
+}
+
+/// `POST /v1/proposals/{id}/instruction`.
+pub(crate) async fn instruct(
+    State(state): Shared,
+    Path(id): Path<String>,
+    b: Result<Bytes, BytesRejection>,
+) -> Result<Json<ProposalState>, ApiError> {
+    let p = state.get(&id)?;
+    let req: InstructionRequest = parse(&body(b, &state)?)?;
+    if req.instruction.chars().count() > limits::MAX_INSTRUCTION {
+        return Err(ApiError::bad_input(
+            "instruction",
+            format!("longer than {} characters", limits::MAX_INSTRUCTION),
+        ));
+    }
+    let _busy = p.busy.lock().await;
+    let run = finished_run(&p)?;
+    if lock(&p.inner).choice.is_some() {
+        return Err(ApiError::conflict("the operator has chosen already"));
+    }
+    let kind = if p.reasoner == "none" {
+        "embedded".to_owned()
+    } else {
+        p.reasoner.clone()
+    };
+    let st = Arc::clone(&state);
+    let pp = Arc::clone(&p);
+    let text = req.instruction.clone();
+    let result = tokio::task::spawn_blocking(move || {
+        let chooser = st
+            .chooser(&kind)
+            .map_err(ApiError::runtime)?
+            .ok_or_else(|| ApiError::runtime("no reasoner"))?;
+        let backend = spots_physics::backend_by_name(&pp.backend)
+            .ok_or_else(|| ApiError::runtime("backend gone"))?;
+        st.pool
+            .install(|| {
+                spots_core::pipeline::rerank(&run, &pp.src, backend.as_ref(), chooser, &text)
+            })
+            .map_err(|e| ApiError::of(&e))
+            .map(|r| (run, r))
+    })
+    .await
+    .map_err(|e| ApiError::runtime(format!("re-ranking: {e}")))??;
+    let (run, result) = result;
+    let value = serde_json::to_value(&result).map_err(|e| ApiError::runtime(e.to_string()))?;
+    let new_run = Arc::new(spots_core::VerifyRun {
+        result,
+        rollouts: run.rollouts.clone(),
+        scene: run.scene.clone(),
+    });
+    p.update(|i| {
+        i.instruction = req.instruction.clone();
+        i.result = Some(Arc::new(value));
+        i.run = Some(new_run);
+    });
+    tracing::info!(id = %id, "re-ranked");
+    Ok(Json(p.state()))
+}
+
+/// The receptacle a returned candidate is in: the reasoner's when it is near it, else the
+/// object it stands on.
+fn receptacle(
+    run: &spots_core::VerifyRun,
+    c: &spots_core::pipeline::ReturnedCandidate,
+) -> Option<String> {
+    if c.reasonableness > 0.5
+        && let Some(r) = &run.result.reasoning
+    {
+        return Some(r.chosen.clone());
+    }
+    run.result
+        .tested
+        .get(c.index)
+        .and_then(|t| t.candidate.support.clone())
+}
+
+/// `POST /v1/proposals/{id}/choice`.
+pub(crate) async fn choose(
+    State(state): Shared,
+    Path(id): Path<String>,
+    b: Result<Bytes, BytesRejection>,
+) -> Result<Json<Choice>, ApiError> {
+    let p = state.get(&id)?;
+    let req: ChoiceRequest = parse(&body(b, &state)?)?;
+    let _busy = p.busy.lock().await;
+    let run = finished_run(&p)?;
+    if lock(&p.inner).choice.is_some() {
+        return Err(ApiError::conflict(
+            "the operator has chosen already: a proposal is chosen once",
+        ));
+    }
+    let choice = match (req.index, req.pose) {
+        (Some(k), None) => {
+            let c = run.result.candidates.get(k).ok_or_else(|| {
+                ApiError::bad_input(
+                    "index",
+                    format!(
+                        "{k} is out of range: the result has {} candidates",
+                        run.result.candidates.len()
+                    ),
+                )
+            })?;
+            make_choice(
+                ChoiceSource::Candidate,
+                Some(k),
+                c.position,
+                c.quaternion,
+                c.stability,
+                receptacle(&run, c),
+            )
+        }
+        (None, Some(pose)) => {
+            let st = Arc::clone(&state);
+            let pp = Arc::clone(&p);
+            let r = Arc::clone(&run);
+            let check = tokio::task::spawn_blocking(move || {
+                let backend = spots_physics::backend_by_name(&pp.backend)
+                    .ok_or_else(|| ApiError::runtime("backend gone"))?;
+                st.pool
+                    .install(|| {
+                        spots_core::pipeline::check_pose(
+                            &r,
+                            backend.as_ref(),
+                            pose.position,
+                            pose.quaternion,
+                        )
+                    })
+                    .map_err(|e| match e {
+                        spots_core::SpotsError::Scene(s) => ApiError::bad_input(s.field, s.message),
+                        e => ApiError::of(&e),
+                    })
+            })
+            .await
+            .map_err(|e| ApiError::runtime(format!("verifying the pose: {e}")))??;
+            if !check.stable {
+                return Err(ApiError::rejected(format!(
+                    "the pose is not stable: {}",
+                    check.reason
+                )));
+            }
+            make_choice(
+                ChoiceSource::Pose,
+                None,
+                pose.position,
+                pose.quaternion,
+                check.stability,
+                None,
+            )
+        }
+        _ => {
+            return Err(ApiError::bad_input(
+                "(body)",
+                "give exactly one of `index` and `pose`",
+            ));
+        }
+    };
+    p.update(|i| i.choice = Some(choice.clone()));
+    tracing::info!(id = %id, source = ?choice.source, index = ?choice.index, "chosen");
+    let st = Arc::clone(&state);
+    let c = choice.clone();
+    let pp = Arc::clone(&p);
+    // The recording with the choice, off the async threads.
+    tokio::task::spawn_blocking(move || crate::live::finished(&st, &pp, &run, Some(&c)));
+    Ok(Json(choice))
+}
+
+fn make_choice(
+    source: ChoiceSource,
+    index: Option<usize>,
+    position: [f64; 3],
+    q: [f64; 4],
+    stability: f64,
+    receptacle: Option<String>,
+) -> Choice {
+    let n = q
+        .iter()
+        .map(|v| v * v)
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
+    let q = q.map(|v| v / n);
+    Choice {
+        source,
+        index,
+        position,
+        quaternion: q,
+        quaternion_order: "wxyz".to_owned(),
+        quaternion_xyzw: [q[1], q[2], q[3], q[0]],
+        stability,
+        receptacle,
+        chosen_ms: now_ms(),
+    }
+}
+
+/// `?wait=S` of the robot's long poll.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct WaitQuery {
+    wait: Option<f64>,
+    #[allow(dead_code)]
+    access_token: Option<String>,
+}
+
+/// `GET /v1/proposals/{id}/choice?wait=S`: 200 with the choice, 204 when the wait ran out,
+/// 410 when the proposal failed or was cancelled.
+pub(crate) async fn wait_choice(
+    State(state): Shared,
+    Path(id): Path<String>,
+    q: Result<Query<WaitQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, ApiError> {
+    let Query(q) = q.map_err(|e| ApiError::bad_input("wait", e.body_text()))?;
+    let wait = q.wait.unwrap_or(30.0);
+    if !wait.is_finite() || !(0.0..=limits::MAX_WAIT_S as f64).contains(&wait) {
+        return Err(ApiError::bad_input(
+            "wait",
+            format!("{wait} is out of range 0 to {} seconds", limits::MAX_WAIT_S),
+        ));
+    }
+    let p = state.get(&id)?;
+    let mut rx = p.tick.subscribe();
+    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(wait);
+    loop {
+        {
+            let i = lock(&p.inner);
+            if let Some(c) = &i.choice {
+                return Ok(Json(c.clone()).into_response());
+            }
+            if matches!(i.status, Status::Failed | Status::Cancelled) {
+                return Err(ApiError::gone(format!(
+                    "proposal {id} ended without a choice"
+                )));
+            }
+        }
+        match tokio::time::timeout_at(deadline, rx.changed()).await {
+            Ok(Ok(())) => {}
+            Ok(Err(_)) | Err(_) => return Ok(StatusCode::NO_CONTENT.into_response()),
+        }
+    }
+}

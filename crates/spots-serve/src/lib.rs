@@ -1,0 +1,255 @@
+//! # spots-serve
+//!
+//! The operator station of semi-autonomous teleoperation (docs/serve.md): a robot's client
+//! proposes a scene, SPOTS simulates its candidates on a bounded pool of workers, an
+//! operator picks one of the returned poses on the web page (or nudges one, which is
+//! simulated before it is accepted), and the robot's client receives the choice.
+//!
+//! `spots-cli serve` runs it; embedders call [`Config::check`], then [`serve`] with a bound
+//! listener. Everything the server holds lives in its [`AppState`]: no global state.
+//!
+//! ```no_run
+//! # async fn demo() -> Result<(), Box<dyn std::error::Error>> {
+//! let config = spots_serve::Config::default();
+//! config.check()?;
+//! let listener = tokio::net::TcpListener::bind(config.addr).await?;
+//! spots_serve::serve(config, listener, std::future::pending()).await?;
+//! # Ok(()) }
+//! ```
+
+mod api;
+mod auth;
+mod error;
+mod geometry;
+pub mod live;
+pub mod openapi;
+mod store;
+mod web;
+mod worker;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+pub use error::{ApiError, ConfigError};
+pub use store::AppState;
+pub use web::page_built;
+
+/// Bounds of the server's limits (docs/serve.md, "Limits").
+pub mod limits {
+    /// Smallest `--max-body`, bytes.
+    pub const MIN_BODY: usize = 1024;
+    /// Largest `--max-body`, bytes (the scene format's own file limit).
+    pub const MAX_BODY: usize = 64 * 1024 * 1024;
+    /// Largest `--workers`.
+    pub const MAX_WORKERS: usize = 16;
+    /// Largest `--queue`.
+    pub const MAX_QUEUE: usize = 1024;
+    /// Largest `--keep`.
+    pub const MAX_KEEP: usize = 10_000;
+    /// Longest `GET /choice?wait=S`, seconds.
+    pub const MAX_WAIT_S: u64 = 300;
+    /// Most poses a proposal may return (`options.samples`).
+    pub const MAX_SAMPLES: usize = 64;
+    /// Longest instruction, characters.
+    pub const MAX_INSTRUCTION: usize = 2000;
+}
+
+/// How the server runs.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// Where it listens (default `127.0.0.1:8088`).
+    pub addr: SocketAddr,
+    /// The bearer token every `/v1` request must carry; required off loopback.
+    pub token: Option<String>,
+    /// The only directory whose files submitted scenes may name; `None`: no files at all.
+    pub assets: Option<PathBuf>,
+    /// Largest request body, bytes.
+    pub max_body: usize,
+    /// Proposals simulated at once.
+    pub workers: usize,
+    /// Proposals that may wait for a worker; more get 429.
+    pub queue: usize,
+    /// Proposals remembered; past it the oldest finished one is forgotten.
+    pub keep: usize,
+    /// Rayon threads of the physics (default: all cores), shared by the workers.
+    pub threads: Option<usize>,
+    /// Writes each proposal's MCAP recording (`<id>.mcap`) here, with the choice.
+    pub record: Option<PathBuf>,
+    /// Streams every finished proposal live to Foxglove on this address.
+    pub foxglove: Option<SocketAddr>,
+    /// The LLM reasoner's limits, for `"reasoner": "llm"` (from the environment otherwise).
+    pub llm: spots_reason::LlmOptions,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            addr: SocketAddr::from(([127, 0, 0, 1], 8088)),
+            token: None,
+            assets: None,
+            max_body: 16 * 1024 * 1024,
+            workers: 1,
+            queue: 16,
+            keep: 256,
+            threads: None,
+            record: None,
+            foxglove: None,
+            llm: spots_reason::LlmOptions::default(),
+        }
+    }
+}
+
+impl Config {
+    /// Checks every limit and the security rules before anything starts.
+    ///
+    /// # Errors
+    /// [`ConfigError`] naming the flag: a non-loopback address without a token, a limit out
+    /// of its bounds, an `--assets` or `--record` that is not a directory.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        let bad = |flag: &str, message: String| ConfigError {
+            flag: flag.to_owned(),
+            message,
+        };
+        if !self.addr.ip().is_loopback() && self.token.as_deref().is_none_or(str::is_empty) {
+            return Err(bad(
+                "--addr",
+                format!(
+                    "{} is not a loopback address: give --token (or SPOTS_TOKEN) so that \
+                     only holders of the token can use the server",
+                    self.addr.ip()
+                ),
+            ));
+        }
+        if let Some(t) = &self.token
+            && (t.len() < 8 || t.len() > 512 || t.chars().any(|c| !c.is_ascii_graphic()))
+        {
+            return Err(bad(
+                "--token",
+                "must be 8 to 512 printable ASCII characters, no spaces".to_owned(),
+            ));
+        }
+        let range = |flag: &str, v: usize, lo: usize, hi: usize| {
+            if v < lo || v > hi {
+                Err(bad(flag, format!("{v} is out of range {lo} to {hi}")))
+            } else {
+                Ok(())
+            }
+        };
+        range(
+            "--max-body",
+            self.max_body,
+            limits::MIN_BODY,
+            limits::MAX_BODY,
+        )?;
+        range("--workers", self.workers, 1, limits::MAX_WORKERS)?;
+        range("--queue", self.queue, 0, limits::MAX_QUEUE)?;
+        range("--keep", self.keep, 1, limits::MAX_KEEP)?;
+        if self.keep < self.queue + self.workers {
+            return Err(bad(
+                "--keep",
+                format!(
+                    "{} is less than --queue + --workers ({}): a waiting proposal could be forgotten",
+                    self.keep,
+                    self.queue + self.workers
+                ),
+            ));
+        }
+        if let Some(f) = self.foxglove
+            && !f.ip().is_loopback()
+        {
+            return Err(bad(
+                "--foxglove",
+                format!(
+                    "{}: the Foxglove WebSocket has no authentication, so it binds loopback                      addresses only (reach it from elsewhere through an SSH tunnel)",
+                    f.ip()
+                ),
+            ));
+        }
+        if self.threads == Some(0) {
+            return Err(bad("--threads", "must be at least 1".to_owned()));
+        }
+        for (flag, dir) in [("--assets", &self.assets), ("--record", &self.record)] {
+            if let Some(d) = dir
+                && !d.is_dir()
+            {
+                return Err(bad(flag, format!("{}: not a directory", d.display())));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Serves the API, the page and (with [`Config::foxglove`]) the live stream on `listener`
+/// until `shutdown` completes; then cancels running work and returns.
+///
+/// # Errors
+/// A configuration the workers or the Foxglove server cannot start with, or a failing
+/// listener.
+pub async fn serve(
+    config: Config,
+    listener: tokio::net::TcpListener,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> Result<(), ConfigError> {
+    config.check()?;
+    let live = match config.foxglove {
+        Some(a) => Some(live::Live::start(a).await.map_err(|message| ConfigError {
+            flag: "--foxglove".to_owned(),
+            message,
+        })?),
+        None => None,
+    };
+    let state = AppState::start(config, live)?;
+    let app = router(Arc::clone(&state));
+    let addr = listener.local_addr().map_err(|e| ConfigError {
+        flag: "--addr".to_owned(),
+        message: e.to_string(),
+    })?;
+    tracing::info!(%addr, "listening");
+    let served = axum::serve(listener, app)
+        .with_graceful_shutdown(shutdown)
+        .await;
+    state.shutdown();
+    served.map_err(|e| ConfigError {
+        flag: "--addr".to_owned(),
+        message: e.to_string(),
+    })
+}
+
+/// The whole HTTP application over `state`: `/v1` (behind the token, when set), the page,
+/// body limits and request logging.
+pub fn router(state: Arc<AppState>) -> axum::Router {
+    use axum::routing::{get, post};
+    let v1 = axum::Router::new()
+        .route("/health", get(api::health))
+        .route("/openapi.json", get(api::openapi))
+        .route("/proposals", get(api::list).post(api::propose))
+        .route("/proposals/{id}", get(api::state).delete(api::cancel))
+        .route("/proposals/{id}/geometry", get(api::geometry))
+        .route("/proposals/{id}/events", get(api::events))
+        .route("/proposals/{id}/instruction", post(api::instruct))
+        .route(
+            "/proposals/{id}/choice",
+            get(api::wait_choice).post(api::choose),
+        )
+        .fallback(api::not_found)
+        .route_layer(axum::middleware::from_fn_with_state(
+            Arc::clone(&state),
+            auth::require_token,
+        ));
+    axum::Router::new()
+        .nest("/v1", v1)
+        .merge(web::routes())
+        .layer(axum::extract::DefaultBodyLimit::max(state.config.max_body))
+        .layer(
+            tower_http::trace::TraceLayer::new_for_http()
+                // The path only: a query may hold `access_token`.
+                .make_span_with(|req: &axum::http::Request<_>| {
+                    tracing::info_span!("request", method = %req.method(), path = %req.uri().path())
+                })
+                .on_response(
+                    tower_http::trace::DefaultOnResponse::new().level(tracing::Level::INFO),
+                ),
+        )
+        .with_state(state)
+}

@@ -1,0 +1,333 @@
+//! What the server holds: its proposals, their states, the queue and the workers.
+
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use spots_client::{
+    Choice, ErrorInfo, Progress, ProposalOptions, ProposalState, ProposalSummary, Status,
+};
+use spots_core::reasoning::SharedChooser;
+use spots_core::{SceneSource, VerifyRun};
+
+use crate::{ApiError, Config, ConfigError};
+
+/// Milliseconds since the Unix epoch.
+pub(crate) fn now_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as u64)
+}
+
+/// Locks a mutex, taking the data of a poisoned one (a panicking handler must not take
+/// the server down with it).
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// A proposal's changing part.
+#[derive(Debug)]
+pub(crate) struct Inner {
+    pub status: Status,
+    pub instruction: String,
+    pub revision: u64,
+    pub result: Option<Arc<serde_json::Value>>,
+    pub run: Option<Arc<VerifyRun>>,
+    pub error: Option<ErrorInfo>,
+    pub choice: Option<Choice>,
+    pub geometry: Option<Arc<serde_json::Value>>,
+}
+
+/// One proposal.
+pub(crate) struct Proposal {
+    pub id: String,
+    pub created_ms: u64,
+    pub target: String,
+    pub src: SceneSource,
+    pub options: ProposalOptions,
+    pub backend: String,
+    /// The reasoner kind (`embedded`, `llm`, `llm-strict`, `none`).
+    pub reasoner: String,
+    pub cancel: Arc<AtomicBool>,
+    /// Set when it is deleted or forgotten: its event streams end.
+    pub removed: AtomicBool,
+    pub candidates: AtomicUsize,
+    pub simulated: AtomicUsize,
+    pub inner: Mutex<Inner>,
+    /// Bumped on every change, progress included: wakes watchers and long polls.
+    pub tick: tokio::sync::watch::Sender<u64>,
+    /// One re-ranking or choice at a time.
+    pub busy: tokio::sync::Mutex<()>,
+}
+
+impl std::fmt::Debug for Proposal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Proposal")
+            .field("id", &self.id)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Proposal {
+    /// The whole state, as `GET /v1/proposals/{id}` answers it.
+    pub fn state(&self) -> ProposalState {
+        let i = lock(&self.inner);
+        ProposalState {
+            id: self.id.clone(),
+            status: i.status,
+            progress: self.progress(),
+            instruction: i.instruction.clone(),
+            revision: i.revision,
+            result: i.result.as_deref().cloned(),
+            error: i.error.clone(),
+            choice: i.choice.clone(),
+        }
+    }
+
+    pub fn progress(&self) -> Progress {
+        Progress {
+            candidates: self.candidates.load(Ordering::Relaxed),
+            simulated: self.simulated.load(Ordering::Relaxed),
+        }
+    }
+
+    pub fn summary(&self) -> ProposalSummary {
+        let i = lock(&self.inner);
+        ProposalSummary {
+            id: self.id.clone(),
+            status: i.status,
+            target: self.target.clone(),
+            created_ms: self.created_ms,
+            chosen: i.choice.is_some(),
+        }
+    }
+
+    /// Changes the state under its lock, bumps the revision and wakes every watcher.
+    pub fn update(&self, f: impl FnOnce(&mut Inner)) {
+        {
+            let mut i = lock(&self.inner);
+            f(&mut i);
+            i.revision += 1;
+        }
+        self.wake();
+    }
+
+    /// Wakes watchers without a new revision (progress).
+    pub fn wake(&self) {
+        self.tick.send_modify(|t| *t = t.wrapping_add(1));
+    }
+
+    pub fn status(&self) -> Status {
+        lock(&self.inner).status
+    }
+}
+
+/// The proposals, in the order they came.
+#[derive(Default)]
+pub(crate) struct Store {
+    map: HashMap<String, Arc<Proposal>>,
+    order: VecDeque<String>,
+}
+
+/// Everything the server holds; shared by the handlers and the workers.
+pub struct AppState {
+    /// The configuration it was started with.
+    pub config: Config,
+    pub(crate) store: Mutex<Store>,
+    next_id: AtomicU64,
+    pub(crate) queue: Mutex<Option<std::sync::mpsc::SyncSender<Arc<Proposal>>>>,
+    pub(crate) queued: AtomicUsize,
+    pub(crate) running: AtomicUsize,
+    /// Mean wall seconds of a proposal, in milliseconds (for `Retry-After`).
+    pub(crate) mean_ms: AtomicU64,
+    pub(crate) pool: rayon::ThreadPool,
+    /// Reasoners by kind, built once (the embedded model loads in about half a second).
+    pub(crate) choosers: Mutex<HashMap<String, Option<SharedChooser>>>,
+    pub(crate) live: Option<crate::live::Live>,
+    /// The canonical `--assets` directory.
+    pub(crate) assets: Option<spots_core::confine::AssetsDir>,
+    workers: Mutex<Vec<std::thread::JoinHandle<()>>>,
+}
+
+impl std::fmt::Debug for AppState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AppState")
+            .field("config", &self.config)
+            .finish_non_exhaustive()
+    }
+}
+
+impl AppState {
+    /// Starts the workers for `config`; finished proposals also go to `live`.
+    ///
+    /// # Errors
+    /// Threads or the Foxglove server that cannot start, an unreadable `--assets`.
+    pub fn start(
+        config: Config,
+        live: Option<crate::live::Live>,
+    ) -> Result<Arc<Self>, ConfigError> {
+        let bad = |flag: &str, message: String| ConfigError {
+            flag: flag.to_owned(),
+            message,
+        };
+        let (n, _) = spots_core::limits::thread_count(config.threads);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .thread_name(|i| format!("spots-physics-{i}"))
+            .build()
+            .map_err(|e| bad("--threads", e.to_string()))?;
+        let assets = config
+            .assets
+            .as_ref()
+            .map(|a| {
+                spots_core::confine::AssetsDir::new(a)
+                    .map_err(|e| bad("--assets", format!("{}: {e}", a.display())))
+            })
+            .transpose()?;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Arc<Proposal>>(config.queue);
+        let workers = config.workers;
+        let state = Arc::new(Self {
+            config,
+            store: Mutex::default(),
+            next_id: AtomicU64::new(1),
+            queue: Mutex::new(Some(tx)),
+            queued: AtomicUsize::new(0),
+            running: AtomicUsize::new(0),
+            mean_ms: AtomicU64::new(1000),
+            pool,
+            choosers: Mutex::default(),
+            live,
+            assets,
+            workers: Mutex::default(),
+        });
+        let rx = Arc::new(Mutex::new(rx));
+        for k in 0..workers {
+            let rx = Arc::clone(&rx);
+            // Workers hold the state weakly: dropping the server's last handle ends them.
+            let weak = Arc::downgrade(&state);
+            let h = std::thread::Builder::new()
+                .name(format!("spots-worker-{k}"))
+                .spawn(move || crate::worker::run(&weak, &rx))
+                .map_err(|e| bad("--workers", e.to_string()))?;
+            lock(&state.workers).push(h);
+        }
+        Ok(state)
+    }
+
+    /// Stops taking work, cancels what runs, and waits for the workers to end.
+    pub fn shutdown(&self) {
+        lock(&self.queue).take();
+        for p in lock(&self.store).map.values() {
+            p.cancel.store(true, Ordering::SeqCst);
+        }
+        let handles: Vec<_> = lock(&self.workers).drain(..).collect();
+        for h in handles {
+            let _ = h.join();
+        }
+    }
+
+    /// The proposal `id`, or 404.
+    pub(crate) fn get(&self, id: &str) -> Result<Arc<Proposal>, ApiError> {
+        lock(&self.store).map.get(id).cloned().ok_or_else(|| {
+            ApiError::not_found(format!(
+                "no proposal {id:?} (it may have been deleted or forgotten)"
+            ))
+        })
+    }
+
+    /// The stored proposals, newest first.
+    pub(crate) fn list(&self) -> Vec<Arc<Proposal>> {
+        let s = lock(&self.store);
+        s.order
+            .iter()
+            .rev()
+            .filter_map(|id| s.map.get(id).cloned())
+            .collect()
+    }
+
+    /// A new id.
+    pub(crate) fn new_id(&self) -> String {
+        format!("p{}", self.next_id.fetch_add(1, Ordering::Relaxed))
+    }
+
+    /// Stores `p` and queues it; 429 when the queue is full (nothing is stored then).
+    pub(crate) fn submit(&self, p: Arc<Proposal>) -> Result<(), ApiError> {
+        let mut store = lock(&self.store);
+        let retry = (self.mean_ms.load(Ordering::Relaxed) / 1000).clamp(1, 60);
+        {
+            let q = lock(&self.queue);
+            let Some(tx) = q.as_ref() else {
+                return Err(ApiError::busy("the server is shutting down", retry));
+            };
+            self.queued.fetch_add(1, Ordering::SeqCst);
+            if tx.try_send(Arc::clone(&p)).is_err() {
+                self.queued.fetch_sub(1, Ordering::SeqCst);
+                return Err(ApiError::busy(
+                    format!(
+                        "{} proposals are waiting, the most this server queues (spots-cli serve --queue); try again later",
+                        self.config.queue
+                    ),
+                    retry,
+                ));
+            }
+        }
+        store.order.push_back(p.id.clone());
+        store.map.insert(p.id.clone(), p);
+        // Forget the oldest finished proposals past `keep` (waiting and running ones are
+        // at most queue + workers <= keep, so there is always a finished one to forget).
+        while store.map.len() > self.config.keep {
+            let Some(pos) = store
+                .order
+                .iter()
+                .position(|id| store.map.get(id).is_none_or(|p| p.status().is_final()))
+            else {
+                break;
+            };
+            if let Some(id) = store.order.remove(pos)
+                && let Some(old) = store.map.remove(&id)
+            {
+                old.removed.store(true, Ordering::SeqCst);
+                old.wake();
+            }
+        }
+        Ok(())
+    }
+
+    /// Cancels `id` and forgets it; watchers see it `cancelled` (when it was not final).
+    pub(crate) fn remove(&self, id: &str) -> Result<Arc<Proposal>, ApiError> {
+        let p = {
+            let mut s = lock(&self.store);
+            let p = s
+                .map
+                .remove(id)
+                .ok_or_else(|| ApiError::not_found(format!("no proposal {id:?}")))?;
+            s.order.retain(|x| x != id);
+            p
+        };
+        p.cancel.store(true, Ordering::SeqCst);
+        p.removed.store(true, Ordering::SeqCst);
+        if !p.status().is_final() {
+            p.update(|i| i.status = Status::Cancelled);
+        } else {
+            p.wake();
+        }
+        Ok(p)
+    }
+
+    /// The reasoner of `kind`, built on first use.
+    ///
+    /// # Errors
+    /// A model or LLM configuration that cannot be loaded.
+    pub(crate) fn chooser(&self, kind: &str) -> Result<Option<SharedChooser>, String> {
+        if let Some(c) = lock(&self.choosers).get(kind) {
+            return Ok(c.clone());
+        }
+        let k = spots_reason::scene::ReasonerKind::parse(kind)
+            .ok_or_else(|| format!("unknown reasoner {kind:?}"))?;
+        let c =
+            spots_reason::scene::chooser_with(k, &self.config.llm).map_err(|e| e.to_string())?;
+        lock(&self.choosers).insert(kind.to_owned(), c.clone());
+        Ok(c)
+    }
+}

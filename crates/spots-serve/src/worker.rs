@@ -1,0 +1,136 @@
+//! A worker: takes proposals off the queue and runs the pipeline on the shared rayon pool.
+
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex, Weak};
+use std::time::Instant;
+
+use spots_client::{ErrorInfo, Status};
+use spots_core::SpotsError;
+use spots_core::pipeline::{ProgressEvent, VerifyOptions};
+
+use crate::store::{AppState, Proposal, lock};
+
+/// Runs proposals until the queue closes or the server is gone.
+pub(crate) fn run(
+    state: &Weak<AppState>,
+    rx: &Arc<Mutex<std::sync::mpsc::Receiver<Arc<Proposal>>>>,
+) {
+    loop {
+        let next = lock(rx).recv();
+        let Ok(p) = next else { return };
+        let Some(state) = state.upgrade() else { return };
+        state.queued.fetch_sub(1, Ordering::SeqCst);
+        if p.cancel.load(Ordering::SeqCst) {
+            continue;
+        }
+        state.running.fetch_add(1, Ordering::SeqCst);
+        let t0 = Instant::now();
+        // A panic in the pipeline fails this proposal, not the worker.
+        let outcome =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(&state, &p)));
+        if outcome.is_err() {
+            p.update(|i| {
+                i.status = Status::Failed;
+                i.error = Some(ErrorInfo {
+                    code: "runtime".to_owned(),
+                    field: None,
+                    message: "internal error while running the proposal".to_owned(),
+                });
+            });
+        }
+        let ms = t0.elapsed().as_millis() as u64;
+        let old = state.mean_ms.load(Ordering::Relaxed);
+        state.mean_ms.store((old * 3 + ms) / 4, Ordering::Relaxed);
+        state.running.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+fn fail(state: &AppState, p: &Proposal, e: &SpotsError) {
+    let mut err = crate::ApiError::of(e);
+    // Later stages may name files by absolute path: never the server's own.
+    if let Some(a) = &state.assets {
+        err.info.message = a.redact(&err.info.message);
+    }
+    p.update(|i| {
+        i.status = if matches!(e, SpotsError::Cancelled) {
+            Status::Cancelled
+        } else {
+            Status::Failed
+        };
+        i.error = Some(err.info);
+    });
+}
+
+fn execute(state: &AppState, p: &Proposal) {
+    p.update(|i| i.status = Status::Running);
+    let Some(backend) = spots_physics::backend_by_name(&p.backend) else {
+        fail(
+            state,
+            p,
+            &SpotsError::Reasoner(format!("backend {:?} is not in this build", p.backend)),
+        );
+        return;
+    };
+    let chooser = match state.chooser(&p.reasoner) {
+        Ok(c) => c,
+        Err(e) => {
+            fail(state, p, &SpotsError::Reasoner(e));
+            return;
+        }
+    };
+    let opts = VerifyOptions {
+        seed: p.options.seed,
+        samples: p.options.samples,
+        chooser,
+        instruction: p.options.instruction.clone(),
+        exhaustive: p.options.exhaustive,
+        cancel: Some(Arc::clone(&p.cancel)),
+        ..VerifyOptions::default()
+    };
+    let progress = |ev: ProgressEvent| {
+        match ev {
+            ProgressEvent::Candidates(n) => p.candidates.store(n, Ordering::Relaxed),
+            ProgressEvent::RolloutDone => {
+                p.simulated.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        p.wake();
+    };
+    let prepared = |scene: &spots_core::prepare::PreparedScene| {
+        let g = Arc::new(crate::geometry::scene_geometry(scene));
+        p.update(|i| i.geometry = Some(g));
+    };
+    let run = state.pool.install(|| {
+        spots_core::pipeline::verify_observed(&p.src, backend.as_ref(), &opts, &progress, &prepared)
+    });
+    match run {
+        Ok(run) => {
+            let result = match serde_json::to_value(&run.result) {
+                Ok(v) => v,
+                Err(e) => {
+                    fail(
+                        state,
+                        p,
+                        &SpotsError::Reasoner(format!("serialising the result: {e}")),
+                    );
+                    return;
+                }
+            };
+            let run = Arc::new(run);
+            let instruction = run
+                .result
+                .reasoning
+                .as_ref()
+                .map(|r| r.instruction.clone())
+                .unwrap_or_else(|| p.src.scene.instruction.clone());
+            p.update(|i| {
+                i.status = Status::Done;
+                i.instruction = instruction;
+                i.result = Some(Arc::new(result));
+                i.run = Some(Arc::clone(&run));
+            });
+            crate::live::finished(state, p, &run, None);
+        }
+        Err(e) => fail(state, p, &e),
+    }
+}
