@@ -444,6 +444,7 @@ class Client:
         reasoner: Reasoner | None = None,
         instruction: str | None = None,
         exhaustive: bool | None = None,
+        scene_dir: str | None = None,
         retries: int = 3,
         max_retry_wait: float = 30.0,
     ) -> Proposal:
@@ -455,6 +456,10 @@ class Client:
                 (meshes, URDF) are resolved by the server, inside its ``--assets`` folder.
             backend, seed, samples, reasoner, instruction, exhaustive: the options of
                 docs/serve.md; ``None`` leaves the server's default (the scene's values).
+            scene_dir: the folder inside the server's ``--assets`` that the scene's
+                relative file names start from, as if the scene file were kept there
+                (``"scenes"`` for a shipped ``assets/scenes/*.json``, which names
+                ``../meshes/plate.obj``); ``None``: ``--assets`` itself.
             retries: how many times a 429 (queue full) is retried, after the
                 ``Retry-After`` the server asks for (1 s, 2 s, 4 s without one).
             max_retry_wait: the most seconds spent waiting between retries in all; a 429
@@ -476,6 +481,7 @@ class Client:
                 "reasoner": reasoner,
                 "instruction": instruction,
                 "exhaustive": exhaustive,
+                "scene_dir": scene_dir,
             }.items()
             if v is not None
         }

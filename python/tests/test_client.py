@@ -7,7 +7,6 @@ import contextlib
 import copy
 import json
 import math
-import os
 import pickle
 import re
 import socket
@@ -530,27 +529,10 @@ def server() -> Iterator[str]:
         yield url
 
 
-def _served_scene(name: str) -> dict[str, Any]:
-    """A shipped scene as the server takes it: its file names (relative to the scene file,
-    ``../meshes/plate.obj``) made relative to --assets (``meshes/plate.obj``), which is
-    where the server resolves them."""
-    folder = (SCENES / name).parent.relative_to(REPO / "assets")
-
-    def rebase(v: Any) -> Any:
-        if isinstance(v, dict):
-            return {
-                k: (
-                    os.path.normpath(folder / x)
-                    if k == "file" and isinstance(x, str) and not os.path.isabs(x)
-                    else rebase(x)
-                )
-                for k, x in v.items()
-            }
-        if isinstance(v, list):
-            return [rebase(x) for x in v]
-        return v
-
-    out: dict[str, Any] = rebase(json.loads((SCENES / name).read_text()))
+def _shipped(name: str) -> dict[str, Any]:
+    """A shipped scene as it is: its file names (``../meshes/plate.obj``) start from
+    assets/scenes, so it goes with ``scene_dir="scenes"``."""
+    out: dict[str, Any] = json.loads((SCENES / name).read_text())
     return out
 
 
@@ -566,8 +548,8 @@ def test_real_server_refuses_files_outside_assets(server: str) -> None:
 def test_real_server_propose_wait_choose(server: str) -> None:
     c = spots.Client(server, timeout=30.0)
     assert c.health()["status"] == "ok"
-    scene = _served_scene("dish_rack_small.json")
-    p = c.propose(scene)
+    # A shipped scene as it is: its mesh (../meshes/plate.obj) starts from assets/scenes.
+    p = c.propose(_shipped("dish_rack_small.json"), scene_dir="scenes")
     state = p.wait(timeout=300.0)
     assert state["status"] == "done", state
     cands = p.candidates
@@ -594,30 +576,29 @@ def test_real_server_propose_wait_choose(server: str) -> None:
 
 def test_real_server_bad_scene(server: str) -> None:
     c = spots.Client(server, timeout=30.0)
-    scene = _served_scene("dish_rack_small.json")
+    scene = _shipped("dish_rack_small.json")
     bad = copy.deepcopy(scene)
     bad["objects"][0]["geometry"]["parts"][0]["geometry"]["size"][0] = -1.2
     with pytest.raises(spots.ServerError) as e:
-        c.propose(bad).wait(timeout=60.0)
+        c.propose(bad, scene_dir="scenes").wait(timeout=60.0)
     assert (e.value.status, e.value.code) == (400, "bad_input"), e.value
     assert e.value.field and "objects[0]" in e.value.field, e.value.field
     assert isinstance(e.value, spots.SceneError)
     missing = copy.deepcopy(scene)
     del missing["target"]
     with pytest.raises(spots.ServerError) as e:
-        c.propose(missing).wait(timeout=60.0)
+        c.propose(missing, scene_dir="scenes").wait(timeout=60.0)
     # A missing field is named by its parent (`spots-cli verify` says `(root)`).
     assert (e.value.status, e.value.field) == (400, "scene"), e.value
     assert "missing field `target`" in e.value.message, e.value
     with pytest.raises(spots.ServerError) as e:
-        c.propose(scene, samples=0)
+        c.propose(scene, samples=0, scene_dir="scenes")
     assert e.value.status == 400 and e.value.field and "samples" in e.value.field, e.value
 
 
 def test_real_server_cancel(server: str) -> None:
     c = spots.Client(server, timeout=30.0)
-    scene = _served_scene("dish_rack_small.json")
-    p = c.propose(scene, exhaustive=True)
+    p = c.propose(_shipped("dish_rack_small.json"), exhaustive=True, scene_dir="scenes")
     p.cancel()
     try:
         status = p.state()["status"]
@@ -637,13 +618,16 @@ def test_real_server_token_and_busy() -> None:
             spots.Client(url).health()
         assert (e.value.status, e.value.code) == (401, "unauthorized")
         c = spots.Client(url, token=token, timeout=30.0)
-        scene = _served_scene("dish_rack_medium.json")
-        busy = c.propose(scene, exhaustive=True)  # the one worker; no queue behind it
+        scene = _shipped("dish_rack_medium.json")
+        # The one worker; no queue behind it.
+        busy = c.propose(scene, exhaustive=True, scene_dir="scenes")
         with pytest.raises(spots.ServerError) as e:
-            c.propose(scene, retries=0)
+            c.propose(scene, retries=0, scene_dir="scenes")
         assert (e.value.status, e.value.code) == (429, "busy"), e.value
         assert e.value.retry_after is not None and e.value.retry_after >= 0
         # Retried after Retry-After, it gets in once the worker is free.
-        later = c.propose(_served_scene("dish_rack_small.json"), retries=30, max_retry_wait=300.0)
+        later = c.propose(
+            _shipped("dish_rack_small.json"), scene_dir="scenes", retries=30, max_retry_wait=300.0
+        )
         assert busy.wait(timeout=300.0)["status"] == "done"
         assert later.wait(timeout=300.0)["status"] == "done"

@@ -42,6 +42,11 @@ pub struct ProposalOptions {
     /// Simulate every candidate instead of coarse to fine.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exhaustive: Option<bool>,
+    /// The folder inside the server's `--assets` that the scene's relative file paths start
+    /// from, as if the scene file were kept there (`"scenes"` for a scene of
+    /// `assets/scenes/` that names `../meshes/plate.obj`). Default: `--assets` itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene_dir: Option<String>,
 }
 
 /// The answer to `POST /v1/proposals`.

@@ -23,8 +23,10 @@
 //!   files: inline the mesh (`vertices` and `faces`), or start the server with --assets DIR".
 //!   Inline meshes and primitives pass.
 //! - **The scene's own paths** are checked first, each before any file is opened: not
-//!   empty, no control characters, relative (no leading `/`), no `..` component at all
-//!   (`a/../b` too: lexically, so nothing outside is ever touched), and for files an
+//!   empty, no control characters, relative (no leading `/`), no `..` that climbs above
+//!   the assets folder, counted on the text alone from where the scene's paths start (the
+//!   folder itself, or its subfolder [`AssetsDir::within`]: a scene kept in `scenes/` may
+//!   name `../meshes/plate.obj`), so nothing outside is ever touched, and for files an
 //!   extension the loader reads (`.urdf`, `.xml`, or [`crate::mesh::EXTENSIONS`]). Then
 //!   the assets folder joined with the path, canonicalized (which follows links), must lie
 //!   inside the canonical assets folder and be a file (a folder, for `package_dirs`). A
@@ -83,6 +85,9 @@ const ONLY_INSIDE: &str = "a scene sent to the server may name files only inside
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct AssetsDir {
     root: PathBuf,
+    /// The folder inside `root` that the scene's relative paths start from ([`Self::within`]);
+    /// empty for `root` itself.
+    base: PathBuf,
 }
 
 impl AssetsDir {
@@ -108,10 +113,52 @@ impl AssetsDir {
                 ),
             ));
         }
-        Ok(Self { root })
+        Ok(Self {
+            root,
+            base: PathBuf::new(),
+        })
     }
 
-    /// The canonical folder: the `base_dir` a confined scene is loaded with.
+    /// The same folder, with the scene's relative paths starting from its subfolder `base`
+    /// (a scene file kept in `assets/scenes` names `../meshes/plate.obj`): `base` is relative,
+    /// without `..`, and a folder inside. A scene path may then go up with `..` as long as it
+    /// stays inside the folder, counted on the text alone (`../meshes` from `scenes` is
+    /// `meshes`; `../../x` is refused).
+    ///
+    /// # Errors
+    /// A message (quoting `base` only) when `base` breaks those rules.
+    pub fn within(&self, base: &Path) -> Result<Self, String> {
+        let q = format!("`{}`", base.display());
+        if base.to_string_lossy().chars().any(char::is_control) {
+            return Err(format!("{q} holds a control character"));
+        }
+        if base
+            .components()
+            .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir))
+        {
+            return Err(format!(
+                "{q}: must be a folder inside the assets directory, as a relative path without `..`"
+            ));
+        }
+        let inside = std::fs::canonicalize(self.root.join(base))
+            .ok()
+            .filter(|c| c.starts_with(&self.root) && c.is_dir());
+        if inside.is_none() {
+            return Err(format!("{q}: no such folder inside the assets directory"));
+        }
+        Ok(Self {
+            root: self.root.clone(),
+            base: base.to_path_buf(),
+        })
+    }
+
+    /// Where the scene's relative paths start: the folder, or its [`Self::within`] subfolder.
+    pub fn scene_dir(&self) -> PathBuf {
+        self.root.join(&self.base)
+    }
+
+    /// The canonical folder (a confined scene is loaded with [`Self::scene_dir`] as its
+    /// `base_dir`).
     pub fn path(&self) -> &Path {
         &self.root
     }
@@ -159,7 +206,7 @@ pub fn parse_confined(text: &str, assets: Option<&AssetsDir>) -> Result<SceneSou
         e.at(at)
     };
     confine_scene(&scene, assets).map_err(locate)?;
-    let base = assets.map_or_else(PathBuf::new, |a| a.path().to_path_buf());
+    let base = assets.map_or_else(PathBuf::new, AssetsDir::scene_dir);
     crate::load::from_scene(scene, base).map_err(locate)
 }
 
@@ -323,6 +370,12 @@ fn scene_path(a: &AssetsDir, rel: &Path, field: &str, want: Want) -> Result<Path
         return Err(err(format!("{q} holds a control character")));
     }
     let mut named = false;
+    // How deep below the folder the path is, on the text alone: never above it.
+    let mut depth = a
+        .base
+        .components()
+        .filter(|c| matches!(c, Component::Normal(_)))
+        .count();
     for c in rel.components() {
         match c {
             Component::Prefix(_) | Component::RootDir => {
@@ -332,12 +385,18 @@ fn scene_path(a: &AssetsDir, rel: &Path, field: &str, want: Want) -> Result<Path
                 )));
             }
             Component::ParentDir => {
-                return Err(err(format!(
-                    "{q}: a path out of the assets directory (`..`); {ONLY_INSIDE}"
-                )));
+                if depth == 0 {
+                    return Err(err(format!(
+                        "{q}: a path out of the assets directory (`..`); {ONLY_INSIDE}"
+                    )));
+                }
+                depth -= 1;
             }
             Component::CurDir => {}
-            Component::Normal(_) => named = true,
+            Component::Normal(_) => {
+                named = true;
+                depth += 1;
+            }
         }
     }
     if let Want::File(exts) = want {
@@ -356,7 +415,7 @@ fn scene_path(a: &AssetsDir, rel: &Path, field: &str, want: Want) -> Result<Path
             )));
         }
     }
-    let full = a.root.join(rel);
+    let full = a.scene_dir().join(rel);
     let canonical = std::fs::canonicalize(&full)
         .ok()
         .filter(|c| c.starts_with(&a.root));

@@ -102,10 +102,14 @@ fn confine_an_absolute_path_is_refused() {
 }
 
 #[test]
-fn confine_a_dotdot_component_is_refused_even_when_it_stays_inside() {
+fn confine_a_dotdot_that_climbs_out_of_the_folder_is_refused() {
     let d = dirs();
     std::fs::create_dir(d.root.join("a")).expect("mkdir");
-    for p in ["../outside/plate.obj", "a/../plate.obj", "../etc/passwd"] {
+    for p in [
+        "../outside/plate.obj",
+        "a/../../outside/plate.obj",
+        "../etc/passwd",
+    ] {
         let text = scene_json(boxed(), mesh(p));
         let m = refused(&text, Some(&d.assets), "target.geometry.file", &[]);
         assert!(
@@ -113,8 +117,38 @@ fn confine_a_dotdot_component_is_refused_even_when_it_stays_inside() {
             "{m}"
         );
     }
-    // The relative path without `..` is fine.
-    confine(&scene_json(boxed(), mesh("./plate.obj")), Some(&d.assets)).expect("inside");
+    // Paths that stay inside, `..` or not, are fine.
+    for p in ["./plate.obj", "a/../plate.obj"] {
+        confine(&scene_json(boxed(), mesh(p)), Some(&d.assets)).expect(p);
+    }
+}
+
+#[test]
+fn confine_within_a_scene_folder_paths_start_there_and_still_stay_inside() {
+    let d = dirs();
+    std::fs::create_dir(d.root.join("scenes")).expect("mkdir");
+    let scenes = d
+        .assets
+        .within(Path::new("scenes"))
+        .expect("scenes is inside");
+    assert_eq!(scenes.scene_dir(), d.assets.path().join("scenes"));
+    // A scene kept in scenes/ names its mesh as ../plate.obj, and it loads.
+    let src = parse_confined(&scene_json(boxed(), mesh("../plate.obj")), Some(&scenes))
+        .expect("../plate.obj from scenes/ is inside");
+    assert_eq!(src.base_dir, d.assets.path().join("scenes"));
+    // One level more is out.
+    let m = refused(
+        &scene_json(boxed(), mesh("../../outside/plate.obj")),
+        Some(&scenes),
+        "target.geometry.file",
+        &[&d.outside],
+    );
+    assert!(m.contains("a path out of the assets directory"), "{m}");
+    // The folder itself must be inside, relative, without `..`, and exist.
+    for bad in ["..", "../outside", "/tmp", "missing", "plate.obj"] {
+        let e = d.assets.within(Path::new(bad)).expect_err(bad);
+        assert!(!e.contains(&*d.assets.path().to_string_lossy()), "{e}");
+    }
 }
 
 #[cfg(unix)]

@@ -124,7 +124,20 @@ fn make_proposal(state: &AppState, req: ProposalRequest) -> Result<Proposal, Api
     let text = serde_json::to_string(&req.scene)
         .map_err(|e| ApiError::bad_input("scene", e.to_string()))?;
     // Files only inside --assets, checked before anything reads the file system.
-    let src = spots_core::confine::parse_confined(&text, state.assets.as_ref())
+    let assets = match (&state.assets, &o.scene_dir) {
+        (Some(a), Some(d)) => Some(
+            a.within(std::path::Path::new(d))
+                .map_err(|m| ApiError::bad_input("options.scene_dir", m))?,
+        ),
+        (None, Some(_)) => {
+            return Err(ApiError::bad_input(
+                "options.scene_dir",
+                "this server takes no files (it was started without --assets)",
+            ));
+        }
+        (a, None) => a.clone(),
+    };
+    let src = spots_core::confine::parse_confined(&text, assets.as_ref())
         .map_err(|e| ApiError::scene(&e))?;
     let reasoner = match &o.reasoner {
         Some(r) => r.clone(),

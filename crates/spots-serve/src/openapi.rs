@@ -45,7 +45,7 @@ fn cancel() {}
 fn geometry() {}
 
 #[utoipa::path(get, path = "/v1/proposals/{id}/events", params(("id" = String, Path)), responses(
-    (status = 200, description = "text/event-stream: `state` events (a ProposalState) on every revision, `progress` events (a Progress) in between", content_type = "text/event-stream"),
+    (status = 200, description = "text/event-stream: `state` events (a ProposalState) on every revision, `progress` events (a Progress) in between, and a last `deleted` event ({\"id\"}) when the proposal is deleted or forgotten", content_type = "text/event-stream"),
     (status = 404, body = ErrorBody),
 ))]
 fn events() {}

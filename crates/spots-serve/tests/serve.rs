@@ -12,16 +12,8 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// A scene file as a robot would send it to a server whose `--assets` is `assets/`: the
-/// shipped scenes name files relative to `assets/scenes/` (`../meshes/plate.obj`), which
-/// is `meshes/plate.obj` under `assets/`.
 fn scene(rel: &str) -> Value {
     let text = std::fs::read_to_string(repo().join(rel)).expect("scene file");
-    let text = if rel.starts_with("assets/scenes/") {
-        text.replace("\"../", "\"")
-    } else {
-        text
-    };
     serde_json::from_str(&text).expect("scene JSON")
 }
 
@@ -261,6 +253,8 @@ fn bad_scenes_and_options_name_the_field() {
         (json!({"reasoner": "oracle"}), "options.reasoner"),
         (json!({"seeed": 1}), "options.seeed"),
         (json!({"seed": "one"}), "options.seed"),
+        (json!({"scene_dir": "../tests"}), "options.scene_dir"),
+        (json!({"scene_dir": "no-such-folder"}), "options.scene_dir"),
     ] {
         let body = serde_json::to_vec(&json!({"scene": ok, "options": opts})).expect("json");
         let (code, _, b) = s.raw("POST", "/v1/proposals", Some(body), None);
@@ -415,6 +409,8 @@ fn slow() -> (Value, ProposalOptions) {
         ProposalOptions {
             exhaustive: Some(true),
             reasoner: Some("none".to_owned()),
+            // Its mesh is `../meshes/plate.obj`, from assets/scenes.
+            scene_dir: Some("scenes".to_owned()),
             ..ProposalOptions::default()
         },
     )
@@ -603,6 +599,17 @@ fn files_only_inside_assets() {
             "{message}"
         );
     }
+    // The shipped rack names `../meshes/plate.obj`: refused from --assets itself, fine
+    // from its own folder.
+    let rack = scene("assets/scenes/dish_rack_small.json");
+    let (status, _, _, message) =
+        server_error(c.propose(&rack, &no_reasoner()).expect_err("from assets/"));
+    assert_eq!(status, 400, "{message}");
+    let opts = ProposalOptions {
+        scene_dir: Some("scenes".to_owned()),
+        ..no_reasoner()
+    };
+    c.propose(&rack, &opts).expect("from assets/scenes");
     // Without --assets, no file at all; inline meshes are fine.
     let s = Server::start(Config {
         assets: None,
@@ -715,4 +722,63 @@ fn the_openapi_description_is_the_docs_copy() {
         text.trim_end(),
         "docs/openapi.json is stale: SPOTS_BLESS=1 cargo test -p spots-serve"
     );
+}
+
+#[test]
+fn foxglove_sees_finished_proposals_live() {
+    use futures_util::StreamExt;
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    // A free port for the Foxglove server (the API's is chosen by the listener).
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("free port")
+        .port();
+    let s = Server::start(Config {
+        foxglove: Some(format!("127.0.0.1:{port}").parse().expect("addr")),
+        ..config()
+    });
+    let c = s.client();
+    let id = c
+        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
+        .expect("propose");
+    c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("rt");
+    let topics = rt.block_on(async {
+        let mut req = format!("ws://127.0.0.1:{port}")
+            .into_client_request()
+            .expect("request");
+        req.headers_mut().insert(
+            "sec-websocket-protocol",
+            "foxglove.sdk.v1".parse().expect("header"),
+        );
+        let (mut ws, _) = tokio_tungstenite::connect_async(req)
+            .await
+            .expect("connect");
+        let mut topics = Vec::new();
+        while !topics.iter().any(|t: &String| t == "/result") {
+            let msg = tokio::time::timeout(Duration::from_secs(10), ws.next())
+                .await
+                .expect("a message in time")
+                .expect("open")
+                .expect("message");
+            if let Ok(text) = msg.to_text()
+                && let Ok(v) = serde_json::from_str::<Value>(text)
+                && v["op"] == "advertise"
+            {
+                for ch in v["channels"].as_array().into_iter().flatten() {
+                    topics.extend(ch["topic"].as_str().map(str::to_owned));
+                }
+            }
+        }
+        topics
+    });
+    for t in ["/scene", "/candidates", "/rollouts", "/result"] {
+        assert!(
+            topics.iter().any(|x| x == t),
+            "{t} not advertised: {topics:?}"
+        );
+    }
 }
