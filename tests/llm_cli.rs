@@ -506,3 +506,103 @@ fn the_key_echoed_by_the_endpoint_never_leaks() {
     assert!(!out.contains(KEY) && !err.contains(KEY), "{out}{err}");
     assert!(err.contains("<redacted>"), "{err}");
 }
+
+/// `spots-cli serve` with the fake endpoint's variables; returns the child, its base URL and
+/// everything it writes to standard error (collected by a thread).
+fn serve_llm(url: &str, record: &Path) -> (std::process::Child, String, Arc<Mutex<String>>) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spots-cli"))
+        .args([
+            "serve",
+            "--addr",
+            "127.0.0.1:0",
+            "--assets",
+            "assets",
+            "--record",
+        ])
+        .arg(record)
+        .current_dir(root())
+        .env("OPENAI_BASE_URL", url)
+        .env("OPENAI_API_KEY", KEY)
+        .env("SPOTS_LLM_MODEL", "fake-model")
+        .env("SPOTS_LOG", "debug")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("serve starts");
+    let err = child.stderr.take().expect("stderr");
+    let log = Arc::new(Mutex::new(String::new()));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let log2 = Arc::clone(&log);
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            if let Some(a) = line.strip_prefix("listening on ") {
+                let _ = tx.send(a.to_owned());
+            }
+            let mut l = log2.lock().expect("lock");
+            l.push_str(&line);
+            l.push('\n');
+        }
+    });
+    let base = rx
+        .recv_timeout(std::time::Duration::from_secs(30))
+        .expect("the server says where it listens");
+    (child, base, log)
+}
+
+#[test]
+fn serve_never_leaks_the_key() {
+    let good = chat(&format!(
+        r#"{{"ranking": [{{"name": "middle_tier", "score": 0.9, "reason": "red, {KEY}"}},
+            {{"name": "bottom_tier", "score": 0.3, "reason": "x"}}, {{"name": "top_tier", "score": 0.1, "reason": "y"}}]}}"#
+    ));
+    // The proposal, then a re-ranking.
+    let (url, _) = fake_server(vec![(200, good.clone()), (200, good)]);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (mut child, base, log) = serve_llm(&url, dir.path());
+    let scene: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("assets/scenes/category_shelf.json")).expect("scene"),
+    )
+    .expect("json");
+    let c = spots_client::Client::new(&base).expect("client");
+    let opts = spots_client::ProposalOptions {
+        reasoner: Some("llm-strict".to_owned()),
+        ..Default::default()
+    };
+    let id = c.propose(&scene, &opts).expect("propose");
+    let st = c
+        .wait_done(&id, std::time::Duration::from_secs(120))
+        .expect("done");
+    let again = c.instruct(&id, "sort by colour").expect("re-rank");
+    let choice = c.choose(&id, 0).expect("choose");
+    let record = dir.path().join(format!("{id}.mcap"));
+    let t0 = std::time::Instant::now();
+    while !std::fs::read(&record).is_ok_and(|b| contains(&b, "/choice")) {
+        assert!(t0.elapsed().as_secs() < 30, "no recording with the choice");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SIGTERM: a clean shutdown, its log complete.
+    #[allow(unsafe_code)]
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let status = child.wait().expect("exits");
+    assert!(
+        status.success(),
+        "{status:?}: {}",
+        log.lock().expect("lock")
+    );
+    let states = serde_json::to_string(&(&st, &again, &choice)).expect("json");
+    assert!(
+        states.contains("<redacted>"),
+        "the reasoner's reply is in the state, redacted"
+    );
+    assert!(
+        !states.contains(KEY),
+        "the key leaked into an answer: {states}"
+    );
+    let log = log.lock().expect("lock").clone();
+    assert!(log.contains("chosen"), "{log}");
+    assert!(!log.contains(KEY), "the key leaked into the log: {log}");
+    let mcap = std::fs::read(&record).expect("recording");
+    assert!(!contains(&mcap, KEY), "the key leaked into the recording");
+}

@@ -209,7 +209,10 @@ pub async fn serve(
     let served = axum::serve(listener, app)
         .with_graceful_shutdown(shutdown)
         .await;
-    state.shutdown();
+    // Joining the workers blocks, and an LLM reasoner owns a runtime of its own that must
+    // not be dropped on an async thread: both off the async threads.
+    let st = Arc::clone(&state);
+    let _ = tokio::task::spawn_blocking(move || st.shutdown()).await;
     served.map_err(|e| ConfigError {
         flag: "--addr".to_owned(),
         message: e.to_string(),

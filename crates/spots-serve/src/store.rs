@@ -215,7 +215,8 @@ impl AppState {
         Ok(state)
     }
 
-    /// Stops taking work, cancels what runs, and waits for the workers to end.
+    /// Stops taking work, cancels what runs, waits for the workers to end and drops the
+    /// reasoners. It blocks: call it where blocking is allowed.
     pub fn shutdown(&self) {
         lock(&self.queue).take();
         for p in lock(&self.store).map.values() {
@@ -225,6 +226,9 @@ impl AppState {
         for h in handles {
             let _ = h.join();
         }
+        // The reasoners go with the workers (an LLM reasoner's runtime must be dropped on a
+        // thread that may block, which this is: see `serve`).
+        lock(&self.choosers).clear();
     }
 
     /// The proposal `id`, or 404.
