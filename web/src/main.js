@@ -623,7 +623,12 @@ async function confirm() {
   confirming = true;
   restyle();
   try {
-    await api(proposalPath('/choice'), { method: 'POST', body: { index: selected } });
+    // The revision this list was drawn at: a re-ranking from another tab since then makes the
+    // server refuse the index (409) instead of choosing another pose than the one shown.
+    await api(proposalPath('/choice'), {
+      method: 'POST',
+      body: { index: selected, revision: state.revision },
+    });
     notice(null);
     // The new state also arrives by SSE; fetch it too, so this tab never waits on the stream.
     applyState(await api(proposalPath()));

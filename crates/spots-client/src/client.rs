@@ -273,6 +273,7 @@ impl AsyncClient {
             &ChoiceRequest {
                 index: Some(index),
                 pose: None,
+                revision: None,
             },
         )
         .await
@@ -297,6 +298,7 @@ impl AsyncClient {
                     position,
                     quaternion,
                 }),
+                revision: None,
             },
         )
         .await

@@ -183,6 +183,10 @@ pub struct ChoiceRequest {
     /// A pose of the operator's own, verified before it is accepted.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose: Option<PoseIn>,
+    /// The state's `revision` the chooser saw: when given and the state has changed since
+    /// (a re-ranking from another tab), the choice is refused with 409.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revision: Option<u64>,
 }
 
 /// `POST /v1/proposals/{id}/instruction`.

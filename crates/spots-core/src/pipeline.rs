@@ -1168,6 +1168,10 @@ pub fn rerank(
     Ok(result)
 }
 
+/// How far above its support (m) a pose given by hand may float: the robot lets go there,
+/// and the gap SPOTS's own placements leave is 2 mm by default (`params.placement.gap`).
+pub const MAX_HOVER: f64 = 0.005;
+
 /// The verdict on a pose that was not one of the run's candidates (an operator's nudge).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PoseCheck {
@@ -1186,7 +1190,8 @@ pub struct PoseCheck {
 
 /// Simulates a pose of the target as the run simulated its candidates: it must start clear
 /// of the environment (no interpenetration deeper than
-/// [`crate::prepare::PENETRATION_TOLERANCE`]), pass one rollout with the scene's
+/// [`crate::prepare::PENETRATION_TOLERANCE`]), rest on something (at most [`MAX_HOVER`]
+/// above the first surface below it, by a downward shape cast), pass one rollout with the scene's
 /// perturbations, and pass every confirmation rollout ([`rollout::confirm_all`]). The
 /// rollouts are seeded as a candidate with index `tested.len()` would be. `quaternion` is
 /// `[w, x, y, z]` and must have unit norm within 1e-3.
@@ -1205,6 +1210,19 @@ pub fn check_pose(
         return Err(
             crate::SceneError::new("pose", "position and quaternion must be finite").into(),
         );
+    }
+    if position
+        .iter()
+        .any(|v| v.abs() > crate::limits::MAX_COORDINATE)
+    {
+        return Err(crate::SceneError::new(
+            "pose.position",
+            format!(
+                "a coordinate is over {} m from the origin",
+                crate::limits::MAX_COORDINATE
+            ),
+        )
+        .into());
     }
     let norm = quaternion.iter().map(|v| v * v).sum::<f64>().sqrt();
     if (norm - 1.0).abs() > 1e-3 {
@@ -1231,6 +1249,40 @@ pub fn check_pose(
     };
     if blocked {
         return Ok(no("the pose interpenetrates the environment"));
+    }
+    // It must rest on something: the robot lets go there.
+    let below = std::iter::once((parry3d::math::Pose::IDENTITY, &scene.static_shape))
+        .chain(scene.loose_shapes.iter().map(|(p, s)| (*p, s)))
+        .filter_map(|(op, os)| {
+            parry3d::query::cast_shapes(
+                &pp,
+                crate::geometry::to_pvec(-DVec3::Z),
+                scene.target_shape.as_ref(),
+                &op,
+                parry3d::math::Vec3::ZERO,
+                os.as_ref(),
+                parry3d::query::ShapeCastOptions::with_max_time_of_impact(
+                    params.placement.max_drop as f32,
+                ),
+            )
+            .ok()
+            .flatten()
+            .map(|h| f64::from(h.time_of_impact))
+        })
+        .reduce(f64::min);
+    match below {
+        None => {
+            return Ok(no(&format!(
+                "nothing is below it within max_drop ({} m)",
+                params.placement.max_drop
+            )));
+        }
+        Some(h) if h > MAX_HOVER => {
+            return Ok(no(&format!(
+                "it floats {h:.4} m above its support; a chosen pose may be at most {MAX_HOVER} m above it"
+            )));
+        }
+        Some(_) => {}
     }
     let world = backend.build_world(scene)?;
     let index = run.result.tested.len();

@@ -3,7 +3,8 @@
 //!
 //! `SPOTS_LOAD_CLIENTS` robots (default 32) at once each propose a small scene
 //! (tests/scenes/box_on_plane.json, no reasoner), wait for its result, and long-poll for the
-//! operator's choice; a scripted operator chooses candidate 0 of each as soon as it is done.
+//! operator's choice; a scripted operator chooses candidate `k mod n` of robot `k`'s as soon
+//! as it is done, so a choice delivered to the wrong robot shows.
 //! `SPOTS_LOAD_ROUNDS` (default 2) rounds of that. It reports throughput, the p50 and p99
 //! latency from proposal to result and from proposal to the robot holding the choice, and
 //! checks that no proposal is lost or answered twice. Everything is on 127.0.0.1 and bounded:
@@ -35,10 +36,11 @@ struct Outcome {
     id: String,
     to_result: f64,
     to_choice: f64,
-    index: Option<usize>,
+    /// The robot got exactly the index its operator chose.
+    right: bool,
 }
 
-async fn robot(c: AsyncClient, scene: serde_json::Value) -> Result<Outcome, String> {
+async fn robot(c: AsyncClient, scene: serde_json::Value, k: usize) -> Result<Outcome, String> {
     let opts = ProposalOptions {
         reasoner: Some("none".to_owned()),
         ..ProposalOptions::default()
@@ -48,11 +50,18 @@ async fn robot(c: AsyncClient, scene: serde_json::Value) -> Result<Outcome, Stri
     let operator = {
         let c = c.clone();
         let id = id.clone();
-        // The scripted operator: choose candidate 0 once the result is there.
+        // The scripted operator: once the result is there, choose candidate `k` modulo
+        // their number, so that a robot given another's choice would notice.
         tokio::spawn(async move {
-            c.wait_done(&id, Duration::from_secs(120)).await?;
+            let st = c.wait_done(&id, Duration::from_secs(120)).await?;
             let done = t0.elapsed().as_secs_f64();
-            c.choose(&id, 0).await.map(|_| done)
+            let n = st
+                .result
+                .as_ref()
+                .and_then(|r| r["candidates"].as_array().map(Vec::len))
+                .unwrap_or(1)
+                .max(1);
+            c.choose(&id, k % n).await.map(|_| (done, k % n))
         })
     };
     let choice = c
@@ -60,7 +69,7 @@ async fn robot(c: AsyncClient, scene: serde_json::Value) -> Result<Outcome, Stri
         .await
         .map_err(|e| e.to_string())?;
     let to_choice = t0.elapsed().as_secs_f64();
-    let to_result = operator
+    let (to_result, want) = operator
         .await
         .map_err(|e| e.to_string())?
         .map_err(|e| e.to_string())?;
@@ -68,7 +77,7 @@ async fn robot(c: AsyncClient, scene: serde_json::Value) -> Result<Outcome, Stri
         id,
         to_result,
         to_choice,
-        index: choice.index,
+        right: choice.index == Some(want),
     })
 }
 
@@ -105,7 +114,7 @@ fn main() {
         let mut failures = Vec::new();
         for _ in 0..rounds {
             let tasks: Vec<_> = (0..clients)
-                .map(|_| tokio::spawn(robot(c.clone(), scene.clone())))
+                .map(|k| tokio::spawn(robot(c.clone(), scene.clone(), k)))
                 .collect();
             for t in tasks {
                 match tokio::time::timeout(Duration::from_secs(300), t).await {
@@ -125,7 +134,7 @@ fn main() {
         let mut cho: Vec<f64> = outcomes.iter().map(|o| o.to_choice).collect();
         res.sort_by(f64::total_cmp);
         cho.sort_by(f64::total_cmp);
-        let wrong = outcomes.iter().filter(|o| o.index != Some(0)).count();
+        let wrong = outcomes.iter().filter(|o| !o.right).count();
         println!(
             "load: {clients} concurrent clients x {rounds} rounds = {total} proposals on 127.0.0.1"
         );

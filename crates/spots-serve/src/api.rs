@@ -23,6 +23,43 @@ use crate::{ApiError, limits};
 
 type Shared = State<Arc<AppState>>;
 
+/// One open event stream or long poll, counted against [`limits::MAX_WATCHERS`].
+struct Watcher(Arc<AtomicUsize>);
+
+impl Watcher {
+    fn new(state: &AppState) -> Result<Self, ApiError> {
+        let n = state.watchers.fetch_add(1, Ordering::SeqCst);
+        let w = Self(Arc::clone(&state.watchers));
+        if n >= limits::MAX_WATCHERS {
+            return Err(ApiError::busy(
+                format!(
+                    "{} event streams and long polls are open, the most this server keeps",
+                    limits::MAX_WATCHERS
+                ),
+                1,
+            ));
+        }
+        Ok(w)
+    }
+}
+
+impl Drop for Watcher {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// A permit for a re-ranking or a pose check (as many at once as there are workers); it
+/// moves into the blocking work and is released when that ends, even if the client left.
+fn extra_permit(state: &AppState) -> Result<tokio::sync::OwnedSemaphorePermit, ApiError> {
+    Arc::clone(&state.extra).try_acquire_owned().map_err(|_| {
+        ApiError::busy(
+            "as many re-rankings and pose checks are running as the server has workers; try again",
+            1,
+        )
+    })
+}
+
 /// The body as bytes; over `--max-body` is 413.
 fn body(b: Result<Bytes, BytesRejection>, state: &AppState) -> Result<Bytes, ApiError> {
     b.map_err(|r| {
@@ -187,6 +224,18 @@ pub(crate) async fn propose(
     State(state): Shared,
     b: Result<Bytes, BytesRejection>,
 ) -> Result<(StatusCode, Json<Created>), ApiError> {
+    // A full queue is refused before the scene is parsed (the queue decides again below).
+    if state.queued.load(Ordering::SeqCst) >= state.config.queue
+        && state.running.load(Ordering::SeqCst) >= state.config.workers
+    {
+        return Err(ApiError::busy(
+            format!(
+                "{} proposals are waiting, the most this server queues (spots-cli serve --queue); try again later",
+                state.config.queue
+            ),
+            (state.mean_ms.load(Ordering::Relaxed) / 1000).clamp(1, 60),
+        ));
+    }
     let bytes = body(b, &state)?;
     let req: ProposalRequest = parse(&bytes)?;
     // Parsing and validating a scene may read its meshes: off the async threads.
@@ -240,42 +289,68 @@ pub(crate) async fn events(
     Path(id): Path<String>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
     let p = state.get(&id)?;
+    let watcher = Watcher::new(&state)?;
     let rx = p.tick.subscribe();
-    // (proposal, receiver, last revision sent, last progress sent, done)
-    let start = (p, rx, None::<u64>, None::<spots_client::Progress>, false);
-    let stream = futures_util::stream::unfold(start, |(p, mut rx, rev, prog, done)| async move {
-        if done {
+    let closing = state.closing.subscribe();
+    let start = Stream0 {
+        p,
+        rx,
+        closing,
+        rev: None,
+        prog: None,
+        done: false,
+        _watcher: watcher,
+    };
+    let stream = futures_util::stream::unfold(start, |mut st| async move {
+        if st.done || *st.closing.borrow() {
             return None;
         }
         loop {
-            let s = p.state();
-            if rev != Some(s.revision) {
+            let s = st.p.state();
+            if st.rev != Some(s.revision) {
                 let ev = Event::default().event("state").json_data(&s).ok()?;
-                return Some((Ok(ev), (p, rx, Some(s.revision), Some(s.progress), false)));
+                st.rev = Some(s.revision);
+                st.prog = Some(s.progress);
+                return Some((Ok(ev), st));
             }
-            if p.removed.load(Ordering::SeqCst) {
+            if st.p.removed.load(Ordering::SeqCst) {
                 // Deleted or forgotten: say so, and end the stream.
                 let ev = Event::default()
                     .event("deleted")
                     .json_data(serde_json::json!({"id": s.id}))
                     .ok()?;
-                return Some((Ok(ev), (p, rx, rev, prog, true)));
+                st.done = true;
+                return Some((Ok(ev), st));
             }
-            if prog != Some(s.progress) {
+            if st.prog != Some(s.progress) {
                 let ev = Event::default()
                     .event("progress")
                     .json_data(s.progress)
                     .ok()?;
-                return Some((Ok(ev), (p, rx, rev, Some(s.progress), false)));
+                st.prog = Some(s.progress);
+                return Some((Ok(ev), st));
+            }
+            tokio::select! {
+                r = st.rx.changed() => if r.is_err() { return None },
+                _ = st.closing.changed() => return None,
             }
             // Coalesce bursts of progress: at most about 20 events a second.
-            if rx.changed().await.is_err() {
-                return None;
-            }
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     });
     Ok(Sse::new(stream).keep_alive(KeepAlive::default()))
+}
+
+/// What an event stream keeps between events.
+struct Stream0 {
+    p: Arc<Proposal>,
+    rx: tokio::sync::watch::Receiver<u64>,
+    closing: tokio::sync::watch::Receiver<bool>,
+    /// The last revision and progress sent.
+    rev: Option<u64>,
+    prog: Option<spots_client::Progress>,
+    done: bool,
+    _watcher: Watcher,
 }
 
 /// Takes the finished run of `p`, or 409.
@@ -318,10 +393,12 @@ pub(crate) async fn instruct(
     } else {
         p.reasoner.clone()
     };
+    let permit = extra_permit(&state)?;
     let st = Arc::clone(&state);
     let pp = Arc::clone(&p);
     let text = req.instruction.clone();
     let result = tokio::task::spawn_blocking(move || {
+        let _permit = permit;
         let chooser = st
             .chooser(&kind)
             .map_err(ApiError::runtime)?
@@ -380,10 +457,22 @@ pub(crate) async fn choose(
     let req: ChoiceRequest = parse(&body(b, &state)?)?;
     let _busy = p.busy.lock().await;
     let run = finished_run(&p)?;
-    if lock(&p.inner).choice.is_some() {
-        return Err(ApiError::conflict(
-            "the operator has chosen already: a proposal is chosen once",
-        ));
+    {
+        let i = lock(&p.inner);
+        if i.choice.is_some() {
+            return Err(ApiError::conflict(
+                "the operator has chosen already: a proposal is chosen once",
+            ));
+        }
+        // An index means the list the operator saw: refuse it after a re-ranking.
+        if let Some(r) = req.revision
+            && r != i.revision
+        {
+            return Err(ApiError::conflict(format!(
+                "the poses changed (revision {} now, {r} seen): choose again from the new list",
+                i.revision
+            )));
+        }
     }
     let choice = match (req.index, req.pose) {
         (Some(k), None) => {
@@ -409,7 +498,9 @@ pub(crate) async fn choose(
             let st = Arc::clone(&state);
             let pp = Arc::clone(&p);
             let r = Arc::clone(&run);
+            let permit = extra_permit(&state)?;
             let check = tokio::task::spawn_blocking(move || {
+                let _permit = permit;
                 let backend = spots_physics::backend_by_name(&pp.backend)
                     .ok_or_else(|| ApiError::runtime("backend gone"))?;
                 st.pool
@@ -513,7 +604,9 @@ pub(crate) async fn wait_choice(
         ));
     }
     let p = state.get(&id)?;
+    let _watcher = Watcher::new(&state)?;
     let mut rx = p.tick.subscribe();
+    let mut closing = state.closing.subscribe();
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(wait);
     loop {
         {
@@ -527,9 +620,20 @@ pub(crate) async fn wait_choice(
                 )));
             }
         }
-        match tokio::time::timeout_at(deadline, rx.changed()).await {
-            Ok(Ok(())) => {}
-            Ok(Err(_)) | Err(_) => return Ok(StatusCode::NO_CONTENT.into_response()),
+        if p.removed.load(Ordering::SeqCst) {
+            return Err(ApiError::gone(format!(
+                "proposal {id} was deleted or forgotten without a choice"
+            )));
+        }
+        if *closing.borrow() {
+            return Ok(StatusCode::NO_CONTENT.into_response());
+        }
+        tokio::select! {
+            r = tokio::time::timeout_at(deadline, rx.changed()) => match r {
+                Ok(Ok(())) => {}
+                Ok(Err(_)) | Err(_) => return Ok(StatusCode::NO_CONTENT.into_response()),
+            },
+            _ = closing.changed() => return Ok(StatusCode::NO_CONTENT.into_response()),
         }
     }
 }

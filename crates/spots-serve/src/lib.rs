@@ -53,6 +53,8 @@ pub mod limits {
     pub const MAX_SAMPLES: usize = 64;
     /// Longest instruction, characters.
     pub const MAX_INSTRUCTION: usize = 2000;
+    /// Most event streams and long polls open at once; more get 429.
+    pub const MAX_WATCHERS: usize = 256;
 }
 
 /// How the server runs.
@@ -122,11 +124,17 @@ impl Config {
             ));
         }
         if let Some(t) = &self.token
-            && (t.len() < 8 || t.len() > 512 || t.chars().any(|c| !c.is_ascii_graphic()))
+            && (t.len() < 8
+                || t.len() > 512
+                || !t
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '.' | '_' | '~')))
         {
             return Err(bad(
                 "--token",
-                "must be 8 to 512 printable ASCII characters, no spaces".to_owned(),
+                "must be 8 to 512 characters of A-Z, a-z, 0-9, `-`, `.`, `_` and `~` (they \
+                 pass through a URL as they are)"
+                    .to_owned(),
             ));
         }
         let range = |flag: &str, v: usize, lo: usize, hi: usize| {
@@ -206,8 +214,13 @@ pub async fn serve(
         message: e.to_string(),
     })?;
     tracing::info!(%addr, "listening");
+    let st = Arc::clone(&state);
     let served = axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown)
+        .with_graceful_shutdown(async move {
+            shutdown.await;
+            // Cancel the work and end the streams and long polls, so the drain is quick.
+            st.begin_shutdown();
+        })
         .await;
     // Joining the workers blocks, and an LLM reasoner owns a runtime of its own that must
     // not be dropped on an async thread: both off the async threads.

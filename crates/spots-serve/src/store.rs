@@ -148,6 +148,13 @@ pub struct AppState {
     /// The canonical `--assets` directory.
     pub(crate) assets: Option<spots_core::confine::AssetsDir>,
     workers: Mutex<Vec<std::thread::JoinHandle<()>>>,
+    /// Set when the server begins to shut down: event streams and long polls end.
+    pub(crate) closing: tokio::sync::watch::Sender<bool>,
+    /// Re-rankings and pose checks running at once, beside the workers (each holds a
+    /// permit until its blocking work ends, even if its client has gone).
+    pub(crate) extra: Arc<tokio::sync::Semaphore>,
+    /// Open event streams and long polls.
+    pub(crate) watchers: Arc<AtomicUsize>,
 }
 
 impl std::fmt::Debug for AppState {
@@ -200,6 +207,9 @@ impl AppState {
             live,
             assets,
             workers: Mutex::default(),
+            closing: tokio::sync::watch::Sender::new(false),
+            extra: Arc::new(tokio::sync::Semaphore::new(workers)),
+            watchers: Arc::new(AtomicUsize::new(0)),
         });
         let rx = Arc::new(Mutex::new(rx));
         for k in 0..workers {
@@ -215,13 +225,20 @@ impl AppState {
         Ok(state)
     }
 
-    /// Stops taking work, cancels what runs, waits for the workers to end and drops the
-    /// reasoners. It blocks: call it where blocking is allowed.
-    pub fn shutdown(&self) {
+    /// The first step of shutting down, at once: no more work is taken, what runs is
+    /// cancelled, and event streams and long polls end (so the HTTP server can drain).
+    pub fn begin_shutdown(&self) {
+        self.closing.send_replace(true);
         lock(&self.queue).take();
         for p in lock(&self.store).map.values() {
             p.cancel.store(true, Ordering::SeqCst);
         }
+    }
+
+    /// Stops taking work, cancels what runs, waits for the workers to end and drops the
+    /// reasoners. It blocks: call it where blocking is allowed.
+    pub fn shutdown(&self) {
+        self.begin_shutdown();
         let handles: Vec<_> = lock(&self.workers).drain(..).collect();
         for h in handles {
             let _ = h.join();
@@ -281,11 +298,23 @@ impl AppState {
         // Forget the oldest finished proposals past `keep` (waiting and running ones are
         // at most queue + workers <= keep, so there is always a finished one to forget).
         while store.map.len() > self.config.keep {
-            let Some(pos) = store
+            // Chosen, failed and cancelled ones first; a done one that waits for its
+            // operator only when there is no other.
+            let settled = |p: &Proposal| {
+                let i = lock(&p.inner);
+                i.choice.is_some() || matches!(i.status, Status::Failed | Status::Cancelled)
+            };
+            let pos = store
                 .order
                 .iter()
-                .position(|id| store.map.get(id).is_none_or(|p| p.status().is_final()))
-            else {
+                .position(|id| store.map.get(id).is_none_or(|p| settled(p)))
+                .or_else(|| {
+                    store
+                        .order
+                        .iter()
+                        .position(|id| store.map.get(id).is_none_or(|p| p.status().is_final()))
+                });
+            let Some(pos) = pos else {
                 break;
             };
             if let Some(id) = store.order.remove(pos)
@@ -310,12 +339,14 @@ impl AppState {
             p
         };
         p.cancel.store(true, Ordering::SeqCst);
+        p.update(|i| {
+            if !i.status.is_final() {
+                i.status = Status::Cancelled;
+            }
+        });
+        // After the status: a watcher sees `cancelled` before `deleted`.
         p.removed.store(true, Ordering::SeqCst);
-        if !p.status().is_final() {
-            p.update(|i| i.status = Status::Cancelled);
-        } else {
-            p.wake();
-        }
+        p.wake();
         Ok(p)
     }
 

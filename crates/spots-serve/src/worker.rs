@@ -52,17 +52,30 @@ fn fail(state: &AppState, p: &Proposal, e: &SpotsError) {
         err.info.message = a.redact(&err.info.message);
     }
     p.update(|i| {
-        i.status = if matches!(e, SpotsError::Cancelled) {
-            Status::Cancelled
+        if i.status == Status::Cancelled {
+            return;
+        }
+        if matches!(e, SpotsError::Cancelled) {
+            i.status = Status::Cancelled;
         } else {
-            Status::Failed
-        };
-        i.error = Some(err.info);
+            i.status = Status::Failed;
+            i.error = Some(err.info);
+        }
     });
 }
 
 fn execute(state: &AppState, p: &Proposal) {
-    p.update(|i| i.status = Status::Running);
+    let mut started = false;
+    p.update(|i| {
+        // A DELETE may have come first.
+        if i.status == Status::Queued {
+            i.status = Status::Running;
+            started = true;
+        }
+    });
+    if !started {
+        return;
+    }
     let Some(backend) = spots_physics::backend_by_name(&p.backend) else {
         fail(
             state,
@@ -123,13 +136,18 @@ fn execute(state: &AppState, p: &Proposal) {
                 .as_ref()
                 .map(|r| r.instruction.clone())
                 .unwrap_or_else(|| p.src.scene.instruction.clone());
+            // Recorded before it is done: the recording with the choice, written when the
+            // operator chooses, is then always the later one.
+            crate::live::finished(state, p, &run, None);
             p.update(|i| {
+                if i.status == Status::Cancelled {
+                    return;
+                }
                 i.status = Status::Done;
                 i.instruction = instruction;
                 i.result = Some(Arc::new(result));
                 i.run = Some(Arc::clone(&run));
             });
-            crate::live::finished(state, p, &run, None);
         }
         Err(e) => fail(state, p, &e),
     }

@@ -173,6 +173,16 @@ fn propose_wait_choose_round_trip() {
             .wait_for_choice(&id2, Duration::from_secs(30))
     });
     std::thread::sleep(Duration::from_millis(200));
+    // An index chosen from a list the state has moved past is refused.
+    let stale =
+        serde_json::to_vec(&json!({"index": 1, "revision": st.revision + 1000})).expect("json");
+    let (code, _, b) = s.raw(
+        "POST",
+        &format!("/v1/proposals/{id}/choice"),
+        Some(stale),
+        None,
+    );
+    assert_eq!(code, 409, "{b}");
     let chosen = c.choose(&id, 1).expect("choose");
     let got = waiter.join().expect("join").expect("choice");
     assert_eq!(got, chosen);
@@ -506,6 +516,20 @@ fn nudged_poses_are_simulated_before_they_are_accepted() {
     let (status, code, _, message) = server_error(e);
     assert_eq!((status, code.as_str()), (422, "rejected"), "{message}");
     assert!(message.contains("interpenetrates"), "{message}");
+    // 3 cm in the air: the robot would drop it, refused.
+    let (status, _, _, message) = server_error(
+        c.choose_pose(&id, [p0[0], p0[1], p0[2] + 0.03], [1.0, 0.0, 0.0, 0.0])
+            .expect_err("floating"),
+    );
+    assert_eq!(status, 422, "{message}");
+    assert!(message.contains("floats"), "{message}");
+    // Beside the floor: nothing below it.
+    let (status, _, _, message) = server_error(
+        c.choose_pose(&id, [5.0, 5.0, 0.06], [1.0, 0.0, 0.0, 0.0])
+            .expect_err("no support"),
+    );
+    assert_eq!(status, 422, "{message}");
+    assert!(message.contains("nothing is below"), "{message}");
     // Balanced on an edge (45 degrees about x): it falls over, refused.
     let h = std::f64::consts::FRAC_PI_8.cos();
     let k = std::f64::consts::FRAC_PI_8.sin();
@@ -717,10 +741,9 @@ fn the_openapi_description_is_the_docs_copy() {
         std::fs::write(&file, format!("{text}\n")).expect("bless");
     }
     let kept = std::fs::read_to_string(&file).expect("docs/openapi.json (SPOTS_BLESS=1 writes it)");
-    assert_eq!(
-        kept.trim_end(),
-        text.trim_end(),
-        "docs/openapi.json is stale: SPOTS_BLESS=1 cargo test -p spots-serve"
+    assert!(
+        kept.trim_end() == text.trim_end(),
+        "docs/openapi.json is stale: SPOTS_BLESS=1 cargo test --release -p spots-serve --test serve openapi"
     );
 }
 
@@ -781,4 +804,44 @@ fn foxglove_sees_finished_proposals_live() {
             "{t} not advertised: {topics:?}"
         );
     }
+}
+
+#[test]
+fn shutdown_ends_streams_and_long_polls_at_once() {
+    let s = Server::start(config());
+    let c = s.client();
+    let id = c
+        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
+        .expect("propose");
+    c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    // A page's event stream and a robot's 300 s long poll, both open.
+    let base = s.base.clone();
+    let id2 = id.clone();
+    let poll = std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .expect("rt");
+        rt.block_on(async {
+            let sse = reqwest::get(format!("{base}/v1/proposals/{id2}/events"))
+                .await
+                .expect("sse");
+            let lp = reqwest::get(format!("{base}/v1/proposals/{id2}/choice?wait=300")).await;
+            (
+                sse.status().as_u16(),
+                lp.map(|r| r.status().as_u16()).unwrap_or(0),
+            )
+        })
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let t0 = Instant::now();
+    drop(s);
+    let stopped = t0.elapsed();
+    assert!(
+        stopped < Duration::from_secs(10),
+        "shutdown took {stopped:?}"
+    );
+    let (sse, lp) = poll.join().expect("join");
+    assert_eq!(sse, 200);
+    assert!(lp == 204 || lp == 0, "{lp}");
 }
