@@ -268,12 +268,17 @@ class Proposal:
         self.last_state = state
         return state
 
-    def choose(self, index: int) -> Choice:
+    def choose(self, index: int, *, revision: int | None = None) -> Choice:
         """Chooses candidate ``index`` (0-based, into ``result.candidates``), as the
-        operator's page does. A second choice gets 409."""
+        operator's page does. A second choice gets 409. With ``revision`` (the state's
+        ``revision`` the index was read from, e.g. ``p.last_state["revision"]``) the server
+        refuses the choice with 409 when the poses were re-ranked since."""
         if isinstance(index, bool) or not isinstance(index, int):
             raise TypeError(f"index: expected an int, got {type(index).__name__}")
-        return Choice.from_json(self.client._json("POST", self._path("/choice"), {"index": index}))
+        body: dict[str, Any] = {"index": index}
+        if revision is not None:
+            body["revision"] = revision
+        return Choice.from_json(self.client._json("POST", self._path("/choice"), body))
 
     def choose_pose(
         self, position: Sequence[float] | Any, quaternion_wxyz: Sequence[float] | Any
