@@ -195,6 +195,7 @@ fn recording_reads_back_with_the_runs_values() {
     let mut result = None;
     let mut candidates = None;
     let mut density = None;
+    let mut choice = None;
     for m in mcap::MessageStream::new(&bytes).expect("stream") {
         let m = m.expect("message");
         *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
@@ -208,6 +209,7 @@ fn recording_reads_back_with_the_runs_values() {
             "/result" => result = Some(SceneUpdate::decode(data).expect("result")),
             "/candidates" => candidates = Some(PointCloud::decode(data).expect("cloud")),
             "/density" => density = Some(PointCloud::decode(data).expect("cloud")),
+            "/choice" => choice = Some(Log::decode(data).expect("choice")),
             t => panic!("unexpected topic {t}"),
         }
     }
@@ -365,8 +367,10 @@ fn recording_reads_back_with_the_runs_values() {
     assert!(logs.iter().any(|l| l.name == "reasoning/prompt"));
     assert!(logs.iter().all(|l| !l.message.contains("sk-DO-NOT-RECORD")));
     assert!(!bytes.windows(16).any(|w| w == b"sk-DO-NOT-RECORD"));
-    // The operator's choice: logged on /choice, without the key.
-    assert!(bytes.windows(11).any(|w| w == br#""index":1,"#));
+    // The operator's choice: logged on /choice as its JSON, without the key.
+    let choice = choice.expect("a /choice message");
+    let v: serde_json::Value = serde_json::from_str(&choice.message).expect("choice JSON");
+    assert_eq!(v, serde_json::json!({"index": 1, "source": "candidate"}));
     assert!(!bytes.windows(16).any(|w| w == b"sk-choice-secret"));
 
     // Metadata: version, backend, seed, params, the scene file's hash.

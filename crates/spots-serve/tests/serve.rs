@@ -120,6 +120,16 @@ fn no_reasoner() -> ProposalOptions {
     }
 }
 
+/// A client of `s` and a finished proposal of the block on the floor (no reasoner).
+fn done_box(s: &Server) -> (Client, String, spots_client::ProposalState) {
+    let c = s.client();
+    let id = c
+        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
+        .expect("propose");
+    let st = c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    (c, id, st)
+}
+
 fn server_error(e: ClientError) -> (u16, String, Option<String>, String) {
     match e {
         ClientError::Server {
@@ -136,11 +146,7 @@ fn server_error(e: ClientError) -> (u16, String, Option<String>, String) {
 #[test]
 fn propose_wait_choose_round_trip() {
     let s = Server::start(config());
-    let c = s.client();
-    let id = c
-        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
-        .expect("propose");
-    let st = c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    let (c, id, st) = done_box(&s);
     assert_eq!(st.status, Status::Done);
     let result = st.result.expect("result");
     let cands = result["candidates"].as_array().expect("candidates").clone();
@@ -497,11 +503,7 @@ fn a_waiting_robot_hears_of_a_cancel_as_410() {
 #[test]
 fn nudged_poses_are_simulated_before_they_are_accepted() {
     let s = Server::start(config());
-    let c = s.client();
-    let id = c
-        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
-        .expect("propose");
-    let st = c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    let (c, id, st) = done_box(&s);
     let r = st.result.expect("result");
     let p0: Vec<f64> = r["candidates"][0]["position"]
         .as_array()
@@ -657,11 +659,7 @@ fn files_only_inside_assets() {
 #[test]
 fn events_stream_states_and_the_list_shows_proposals() {
     let s = Server::start(config());
-    let c = s.client();
-    let id = c
-        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
-        .expect("propose");
-    c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    let (_, id, _) = done_box(&s);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -698,11 +696,7 @@ fn the_record_dir_gets_each_proposal_with_its_choice() {
         record: Some(dir.path().to_path_buf()),
         ..config()
     });
-    let c = s.client();
-    let id = c
-        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
-        .expect("propose");
-    c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    let (c, id, _) = done_box(&s);
     c.choose(&id, 0).expect("choose");
     let path = dir.path().join(format!("{id}.mcap"));
     let t0 = Instant::now();
@@ -760,11 +754,7 @@ fn foxglove_sees_finished_proposals_live() {
         foxglove: Some(format!("127.0.0.1:{port}").parse().expect("addr")),
         ..config()
     });
-    let c = s.client();
-    let id = c
-        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
-        .expect("propose");
-    c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    done_box(&s);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -809,11 +799,7 @@ fn foxglove_sees_finished_proposals_live() {
 #[test]
 fn shutdown_ends_streams_and_long_polls_at_once() {
     let s = Server::start(config());
-    let c = s.client();
-    let id = c
-        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
-        .expect("propose");
-    c.wait_done(&id, Duration::from_secs(60)).expect("done");
+    let (c, id, _) = done_box(&s);
     // A page's event stream and a robot's 300 s long poll, both open.
     let base = s.base.clone();
     let id2 = id.clone();
