@@ -850,6 +850,8 @@ function follow() {
     state.progress = JSON.parse(e.data);
     showProgress(state.progress);
   });
+  // The server's last event when the proposal is deleted or forgotten.
+  events.addEventListener('deleted', () => gone());
   events.addEventListener('open', () => notice(null));
   events.addEventListener('error', async () => {
     // EventSource reconnects by itself; say so, and stop when the proposal is gone.
@@ -862,8 +864,8 @@ function follow() {
   });
 }
 
-/** A slow safety net beside the stream: a state it missed, or a proposal deleted while done
- * (its stream then stays open and silent), shows within this many milliseconds. */
+/** A slow safety net beside the stream: a state it missed (or a `deleted` event lost with a
+ * dropped connection) shows within this many milliseconds. */
 const RECHECK_MS = 10000;
 
 async function recheck() {
