@@ -799,7 +799,7 @@ fn foxglove_sees_finished_proposals_live() {
 #[test]
 fn shutdown_ends_streams_and_long_polls_at_once() {
     let s = Server::start(config());
-    let (c, id, _) = done_box(&s);
+    let (_, id, _) = done_box(&s);
     // A page's event stream and a robot's 300 s long poll, both open.
     let base = s.base.clone();
     let id2 = id.clone();
