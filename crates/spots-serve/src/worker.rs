@@ -45,19 +45,27 @@ pub(crate) fn run(
     }
 }
 
+/// Ends `p` for a pipeline error: `cancelled`, or `failed` with the error.
 fn fail(state: &AppState, p: &Proposal, e: &SpotsError) {
-    let mut err = crate::ApiError::of(e);
+    if matches!(e, SpotsError::Cancelled) {
+        p.update(|i| {
+            if !i.status.is_final() {
+                i.status = Status::Cancelled;
+            }
+        });
+    } else {
+        report(state, p, crate::ApiError::of(e));
+    }
+}
+
+/// Ends `p` as `failed` with `err` (unless a DELETE cancelled it first).
+fn report(state: &AppState, p: &Proposal, mut err: crate::ApiError) {
     // Later stages may name files by absolute path: never the server's own.
     if let Some(a) = &state.assets {
         err.info.message = a.redact(&err.info.message);
     }
     p.update(|i| {
-        if i.status == Status::Cancelled {
-            return;
-        }
-        if matches!(e, SpotsError::Cancelled) {
-            i.status = Status::Cancelled;
-        } else {
+        if i.status != Status::Cancelled {
             i.status = Status::Failed;
             i.error = Some(err.info);
         }
@@ -77,11 +85,8 @@ fn execute(state: &AppState, p: &Proposal) {
         return;
     }
     let Some(backend) = spots_physics::backend_by_name(&p.backend) else {
-        fail(
-            state,
-            p,
-            &SpotsError::Reasoner(format!("backend {:?} is not in this build", p.backend)),
-        );
+        let msg = format!("backend {:?} is not in this build", p.backend);
+        report(state, p, crate::ApiError::runtime(msg));
         return;
     };
     let chooser = match state.chooser(&p.reasoner) {
@@ -121,11 +126,8 @@ fn execute(state: &AppState, p: &Proposal) {
             let result = match serde_json::to_value(&run.result) {
                 Ok(v) => v,
                 Err(e) => {
-                    fail(
-                        state,
-                        p,
-                        &SpotsError::Reasoner(format!("serialising the result: {e}")),
-                    );
+                    let msg = format!("serialising the result: {e}");
+                    report(state, p, crate::ApiError::runtime(msg));
                     return;
                 }
             };

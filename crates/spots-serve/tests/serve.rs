@@ -130,6 +130,19 @@ fn done_box(s: &Server) -> (Client, String, spots_client::ProposalState) {
     (c, id, st)
 }
 
+/// A robot on a thread of its own, long-polling for the choice of `id` (30 s at most).
+fn waiting_robot(
+    s: &Server,
+    id: &str,
+) -> std::thread::JoinHandle<Result<spots_client::Choice, ClientError>> {
+    let (base, id) = (s.base.clone(), id.to_owned());
+    std::thread::spawn(move || {
+        Client::new(&base)
+            .expect("client")
+            .wait_for_choice(&id, Duration::from_secs(30))
+    })
+}
+
 fn server_error(e: ClientError) -> (u16, String, Option<String>, String) {
     match e {
         ClientError::Server {
@@ -171,13 +184,7 @@ fn propose_wait_choose_round_trip() {
             .is_empty()
     );
     // The robot waits; the operator chooses candidate 1; the robot gets exactly it.
-    let base = s.base.clone();
-    let id2 = id.clone();
-    let waiter = std::thread::spawn(move || {
-        Client::new(&base)
-            .expect("client")
-            .wait_for_choice(&id2, Duration::from_secs(30))
-    });
+    let waiter = waiting_robot(&s, &id);
     std::thread::sleep(Duration::from_millis(200));
     // An index chosen from a list the state has moved past is refused.
     let stale =
@@ -484,13 +491,7 @@ fn a_waiting_robot_hears_of_a_cancel_as_410() {
     let c = s.client();
     let (sc, opts) = slow();
     let id = c.propose(&sc, &opts).expect("propose");
-    let base = s.base.clone();
-    let id2 = id.clone();
-    let waiter = std::thread::spawn(move || {
-        Client::new(&base)
-            .expect("client")
-            .wait_for_choice(&id2, Duration::from_secs(30))
-    });
+    let waiter = waiting_robot(&s, &id);
     std::thread::sleep(Duration::from_millis(300));
     c.cancel(&id).expect("cancel");
     let (status, code, _, _) = server_error(waiter.join().expect("join").expect_err("gone"));
