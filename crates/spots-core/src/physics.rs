@@ -152,4 +152,30 @@ pub trait TargetSim {
 
     /// The target's current state.
     fn target_state(&self) -> BodyState;
+
+    /// A copy of the whole simulation state, to carry on from later with
+    /// [`TargetSim::restore`] on any sim of the same world; `None` (the default) when the
+    /// backend cannot copy its state, and the caller simulates again from a reset instead.
+    fn snapshot(&self) -> Option<SimSnapshot> {
+        None
+    }
+
+    /// Returns to a state copied by [`TargetSim::snapshot`] from a sim of the same world:
+    /// the same calls then give the same results as they would have given on the sim it was
+    /// copied from. Returns `false`, changing nothing, when the snapshot is not of this
+    /// backend's kind.
+    fn restore(&mut self, snapshot: &SimSnapshot) -> bool {
+        let _ = snapshot;
+        false
+    }
+}
+
+/// A simulation state copied by [`TargetSim::snapshot`]; only the backend that made it
+/// knows its type.
+pub struct SimSnapshot(pub Box<dyn Any + Send + Sync>);
+
+impl std::fmt::Debug for SimSnapshot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SimSnapshot(..)")
+    }
 }

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::candidates::{Candidate, Placement};
 use crate::error::BackendError;
 use crate::math::{DVec3, Pose, PoseOut};
-use crate::physics::{BodyState, PhysicsWorld, TargetSim};
+use crate::physics::{BodyState, PhysicsWorld, SimSnapshot, TargetSim};
 use crate::scene::{Params, Symmetry};
 use crate::stability::{EndReason, Monitor};
 
@@ -182,78 +182,137 @@ pub fn run_one(
     symmetry: &Symmetry,
 ) -> Result<Rollout, BackendError> {
     sim.reset(start);
-    let mut monitor = Monitor::with_symmetry(start, &p.criterion, symmetry);
-    let mut trajectory = Vec::with_capacity(sched.settle_samples + sched.perturb_samples + 1);
-    trajectory.push(Sample {
-        t: 0.0,
-        pose: PoseOut::from(start),
-    });
-    let mut rest = 0usize;
-    let mut perturb_start: Option<usize> = None;
-    let last_kick = kicks.iter().map(|k| k.at_sample).max();
-    let mut steps = 0usize;
-    let mut i = 0usize;
-    let mut speed = [0.0, 0.0];
-    let end = loop {
-        if let Some(ps) = perturb_start {
-            for k in kicks.iter().filter(|k| k.at_sample == i - ps) {
-                sim.kick(k.dv, k.dw);
-                rest = 0;
-            }
-        }
-        sim.step(sched.steps_per_sample)?;
-        steps += sched.steps_per_sample;
-        i += 1;
-        let s: BodyState = sim.target_state();
-        if !s.pose.is_finite() || !s.linvel.is_finite() || !s.angvel.is_finite() {
-            break EndReason::Diverged;
-        }
+    let mut run = Run::new(start, sched, p, symmetry);
+    let end = run.run_to_end(sim, kicks, sched, p)?;
+    Ok(run.finish(start, end))
+}
+
+/// A rollout in progress: everything the schedule carries from one sample to the next. The
+/// settling phase does not depend on the kicks, so a rollout settled once can be copied and
+/// carried on with different kicks ([`confirm_all`]).
+#[derive(Clone)]
+struct Run {
+    monitor: Monitor,
+    trajectory: Vec<Sample>,
+    rest: usize,
+    perturb_start: Option<usize>,
+    steps: usize,
+    i: usize,
+    speed: [f64; 2],
+}
+
+impl Run {
+    fn new(start: &Pose, sched: &Schedule, p: &Params, symmetry: &Symmetry) -> Self {
+        let mut trajectory = Vec::with_capacity(sched.settle_samples + sched.perturb_samples + 1);
         trajectory.push(Sample {
-            t: i as f64 * sched.sample_dt,
-            pose: PoseOut::from(&s.pose),
+            t: 0.0,
+            pose: PoseOut::from(start),
         });
-        if let Some(reason) = monitor.update(&s.pose) {
-            break reason;
+        Self {
+            monitor: Monitor::with_symmetry(start, &p.criterion, symmetry),
+            trajectory,
+            rest: 0,
+            perturb_start: None,
+            steps: 0,
+            i: 0,
+            speed: [0.0, 0.0],
         }
-        speed = [s.linvel.length(), s.angvel.length()];
-        let at_rest = speed[0] < p.rest_linear && speed[1] < p.rest_angular;
-        rest = if at_rest { rest + 1 } else { 0 };
-        match perturb_start {
-            None => {
-                if rest >= sched.rest_samples || i >= sched.settle_samples {
-                    perturb_start = Some(i);
-                    rest = 0;
-                }
-            }
-            Some(ps) => {
-                let off = i - ps;
-                let kicked = last_kick.is_none_or(|l| off > l);
-                if kicked && rest >= sched.rest_samples {
-                    break EndReason::AtRest;
-                }
-                if off >= sched.perturb_samples {
-                    break if at_rest || !monitor.needs_rest() {
-                        EndReason::Horizon
-                    } else {
-                        EndReason::StillMoving
-                    };
-                }
+    }
+
+    /// Steps `sim` until the rollout ends.
+    fn run_to_end(
+        &mut self,
+        sim: &mut dyn TargetSim,
+        kicks: &[Kick],
+        sched: &Schedule,
+        p: &Params,
+    ) -> Result<EndReason, BackendError> {
+        loop {
+            if let Some(end) = self.advance(sim, kicks, sched, p, false)? {
+                return Ok(end);
             }
         }
-    };
-    let stable = matches!(end, EndReason::AtRest | EndReason::Horizon);
-    Ok(Rollout {
-        start: Some(PoseOut::from(start)),
-        trajectory,
-        end,
-        stable,
-        reward: if stable { monitor.reward() } else { 0.0 },
-        max_tilt_deg: monitor.max_tilt_deg,
-        max_drift: monitor.max_drift,
-        qw_range: [monitor.qw_min, monitor.qw_max],
-        steps,
-        end_speed: speed,
-    })
+    }
+
+    /// Steps `sim` sample by sample until the rollout ends (`Some(reason)`), or, with
+    /// `settle_only`, until the settling phase is over (`None`).
+    fn advance(
+        &mut self,
+        sim: &mut dyn TargetSim,
+        kicks: &[Kick],
+        sched: &Schedule,
+        p: &Params,
+        settle_only: bool,
+    ) -> Result<Option<EndReason>, BackendError> {
+        let last_kick = kicks.iter().map(|k| k.at_sample).max();
+        loop {
+            if let Some(ps) = self.perturb_start {
+                if settle_only {
+                    return Ok(None);
+                }
+                for k in kicks.iter().filter(|k| k.at_sample == self.i - ps) {
+                    sim.kick(k.dv, k.dw);
+                    self.rest = 0;
+                }
+            }
+            sim.step(sched.steps_per_sample)?;
+            self.steps += sched.steps_per_sample;
+            self.i += 1;
+            let s: BodyState = sim.target_state();
+            if !s.pose.is_finite() || !s.linvel.is_finite() || !s.angvel.is_finite() {
+                return Ok(Some(EndReason::Diverged));
+            }
+            self.trajectory.push(Sample {
+                t: self.i as f64 * sched.sample_dt,
+                pose: PoseOut::from(&s.pose),
+            });
+            if let Some(reason) = self.monitor.update(&s.pose) {
+                return Ok(Some(reason));
+            }
+            self.speed = [s.linvel.length(), s.angvel.length()];
+            let at_rest = self.speed[0] < p.rest_linear && self.speed[1] < p.rest_angular;
+            self.rest = if at_rest { self.rest + 1 } else { 0 };
+            match self.perturb_start {
+                None => {
+                    if self.rest >= sched.rest_samples || self.i >= sched.settle_samples {
+                        self.perturb_start = Some(self.i);
+                        self.rest = 0;
+                    }
+                }
+                Some(ps) => {
+                    let off = self.i - ps;
+                    let kicked = last_kick.is_none_or(|l| off > l);
+                    if kicked && self.rest >= sched.rest_samples {
+                        return Ok(Some(EndReason::AtRest));
+                    }
+                    if off >= sched.perturb_samples {
+                        return Ok(Some(if at_rest || !self.monitor.needs_rest() {
+                            EndReason::Horizon
+                        } else {
+                            EndReason::StillMoving
+                        }));
+                    }
+                }
+            }
+        }
+    }
+
+    fn finish(self, start: &Pose, end: EndReason) -> Rollout {
+        let stable = matches!(end, EndReason::AtRest | EndReason::Horizon);
+        let m = &self.monitor;
+        Rollout {
+            start: Some(PoseOut::from(start)),
+            end,
+            stable,
+            reward: if stable { m.reward() } else { 0.0 },
+            max_tilt_deg: m.max_tilt_deg,
+            max_drift: m.max_drift,
+            qw_range: [m.qw_min, m.qw_max],
+            steps: self.steps,
+            end_speed: self.speed,
+            trajectory: self.trajectory,
+        }
+    }
 }
 
 /// The most confirmation rollouts a scene may ask for (`params.confirmations`).
@@ -315,12 +374,67 @@ pub fn confirm_all(
     p: &Params,
     symmetry: &Symmetry,
 ) -> Result<Vec<bool>, BackendError> {
+    Ok(confirmation_rollouts(world, todo, p, symmetry)?
+        .iter()
+        .map(|rs| rs.iter().all(|r| r.stable))
+        .collect())
+}
+
+/// The `params.confirmations` confirmation rollouts of each `(index, start)`: for each pose,
+/// rollout `j` is [`run_one`] from `start` with [`confirmation_kicks`]`(seed, index, j)`.
+///
+/// The settling phase does not depend on the kicks, so each pose is settled once and its
+/// confirmations carry on from a copy of the settled state ([`TargetSim::snapshot`]), with
+/// results identical to simulating each from the start (a pose that fails while settling
+/// fails every confirmation the same way). A backend that cannot copy its state simulates
+/// each confirmation from the start. Fanned out with rayon, first over poses, then over
+/// their confirmations.
+///
+/// # Errors
+/// The first backend failure.
+pub fn confirmation_rollouts(
+    world: &dyn PhysicsWorld,
+    todo: &[(usize, Pose)],
+    p: &Params,
+    symmetry: &Symmetry,
+) -> Result<Vec<Vec<Rollout>>, BackendError> {
+    /// A pose after its settling phase.
+    enum Settled {
+        /// Decided while settling (unstable): every confirmation ends this way.
+        Ended(Rollout),
+        /// Settled: the schedule's state and the simulation's.
+        At(Box<Run>, SimSnapshot),
+        /// The backend cannot copy its state.
+        Again,
+    }
     let sched = Schedule::new(world.timestep(), p);
     let n = p.confirmations;
+    if n == 0 {
+        return Ok(vec![Vec::new(); todo.len()]);
+    }
+    let settled: Vec<Settled> = todo
+        .par_iter()
+        .map_init(
+            || world.new_sim(),
+            |sim, (_, start)| {
+                let sim = sim.as_mut().map_err(|e| e.clone())?;
+                sim.reset(start);
+                let mut run = Run::new(start, &sched, p, symmetry);
+                Ok(match run.advance(sim.as_mut(), &[], &sched, p, true)? {
+                    Some(end) => Settled::Ended(run.finish(start, end)),
+                    None => match sim.snapshot() {
+                        Some(snap) => Settled::At(Box::new(run), snap),
+                        None => Settled::Again,
+                    },
+                })
+            },
+        )
+        .collect::<Result<_, BackendError>>()?;
     let jobs: Vec<(usize, usize)> = (0..todo.len())
+        .filter(|t| !matches!(settled[*t], Settled::Ended(_)))
         .flat_map(|t| (0..n).map(move |j| (t, j)))
         .collect();
-    let ok: Vec<bool> = jobs
+    let done: Vec<Rollout> = jobs
         .par_iter()
         .map_init(
             || world.new_sim(),
@@ -328,12 +442,24 @@ pub fn confirm_all(
                 let (index, start) = &todo[t];
                 let sim = sim.as_mut().map_err(|e| e.clone())?;
                 let k = confirmation_kicks(p.seed, *index, j, p, &sched);
-                run_one(sim.as_mut(), start, &k, &sched, p, symmetry).map(|r| r.stable)
+                match &settled[t] {
+                    Settled::At(run, snap) if sim.restore(snap) => {
+                        let mut run = run.as_ref().clone();
+                        let end = run.run_to_end(sim.as_mut(), &k, &sched, p)?;
+                        Ok(run.finish(start, end))
+                    }
+                    _ => run_one(sim.as_mut(), start, &k, &sched, p, symmetry),
+                }
             },
         )
-        .collect::<Result<_, _>>()?;
-    Ok((0..todo.len())
-        .map(|t| ok[t * n..(t + 1) * n].iter().all(|x| *x))
+        .collect::<Result<_, BackendError>>()?;
+    let mut done = done.into_iter();
+    Ok(settled
+        .into_iter()
+        .map(|s| match s {
+            Settled::Ended(r) => vec![r; n],
+            _ => done.by_ref().take(n).collect(),
+        })
         .collect())
 }
 

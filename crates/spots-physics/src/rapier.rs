@@ -42,7 +42,7 @@ use rapier3d::prelude::*;
 use spots_core::BackendError;
 use spots_core::geometry::{MassProps, parry_compound, to_ppose, to_pvec};
 use spots_core::math::{DQuat, DVec3, Pose};
-use spots_core::physics::{BodyState, PhysicsBackend, PhysicsWorld, TargetSim};
+use spots_core::physics::{BodyState, PhysicsBackend, PhysicsWorld, SimSnapshot, TargetSim};
 use spots_core::prepare::{Body, PreparedScene};
 
 /// Contact prediction distance of the rapier backend, metres (see the module docs): contacts
@@ -409,13 +409,23 @@ impl PhysicsWorld for RapierWorld {
     fn new_sim(&self) -> Result<Box<dyn TargetSim + '_>, BackendError> {
         Ok(Box::new(RapierSim {
             world: self,
+            pipeline: PhysicsPipeline::new(),
             state: None,
         }))
     }
 }
 
+/// A [`SimState`] copied by [`TargetSim::snapshot`], with the address of the world it
+/// belongs to (handles are only valid there).
+struct RapierSnapshot {
+    world: usize,
+    state: SimState,
+}
+
+/// Everything a rollout changes, apart from the pipeline (workspace buffers only, which a
+/// fresh one replaces on every reset and restore).
+#[derive(Clone)]
 struct SimState {
-    pipeline: PhysicsPipeline,
     islands: IslandManager,
     broad_phase: DefaultBroadPhase,
     narrow_phase: NarrowPhase,
@@ -429,6 +439,7 @@ struct SimState {
 
 struct RapierSim<'w> {
     world: &'w RapierWorld,
+    pipeline: PhysicsPipeline,
     state: Option<SimState>,
 }
 
@@ -439,8 +450,8 @@ impl TargetSim for RapierSim<'_> {
         if let Some(t) = bodies.get_mut(self.world.target) {
             t.set_position(to_ppose(pose), true);
         }
+        self.pipeline = PhysicsPipeline::new();
         self.state = Some(SimState {
-            pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
             broad_phase: DefaultBroadPhase::default(),
             narrow_phase: NarrowPhase::new(),
@@ -453,6 +464,30 @@ impl TargetSim for RapierSim<'_> {
         });
     }
 
+    fn snapshot(&self) -> Option<SimSnapshot> {
+        let state = self.state.clone()?;
+        Some(SimSnapshot(Box::new(RapierSnapshot {
+            world: std::ptr::from_ref(self.world) as usize,
+            state,
+        })))
+    }
+
+    fn restore(&mut self, snapshot: &SimSnapshot) -> bool {
+        match snapshot.0.downcast_ref::<RapierSnapshot>() {
+            // Handles are only valid in the world they came from.
+            Some(s)
+                if s.world == std::ptr::from_ref(self.world) as usize
+                    && s.state.bodies.len() == self.world.bodies.len()
+                    && s.state.colliders.len() == self.world.colliders.len() =>
+            {
+                self.pipeline = PhysicsPipeline::new();
+                self.state = Some(s.state.clone());
+                true
+            }
+            _ => false,
+        }
+    }
+
     fn step(&mut self, n: usize) -> Result<(), BackendError> {
         let s = self
             .state
@@ -460,7 +495,7 @@ impl TargetSim for RapierSim<'_> {
             .ok_or_else(|| BackendError::new("rapier", "step before reset"))?;
         let gravity = Vector::new(0.0, 0.0, -9.81);
         for _ in 0..n {
-            s.pipeline.step(
+            self.pipeline.step(
                 gravity,
                 &self.world.params,
                 &mut s.islands,

@@ -243,9 +243,11 @@ pub struct ExamplesReport {
 }
 
 /// Scores `reasoner` on the examples benchmark of a Housekeep annotation file's text:
-/// without its household prior, by the labels alone (examples removed), by the examples, by
-/// the examples with a prior from the other half of the objects, and with the instruction
-/// that restates the examples (see the module docs).
+/// without its household prior, by the labels alone (examples removed), by the labels and a
+/// prior from the other half of the objects, by the examples, by the examples with that prior,
+/// and with the instruction that restates the examples (see the module docs). A reference row
+/// answers with no object information at all: the receptacle with the highest mean vote
+/// share over the other half's objects.
 ///
 /// # Errors
 /// As [`examples_scenarios`], or the reasoner's own.
@@ -271,6 +273,23 @@ pub fn examples_benchmark(
             prior.without(&held)
         })
         .collect();
+    // Reference row: each receptacle's share of votes over the other half's objects, with no
+    // information about the object at all (what annotators call right there in general).
+    let base_rate: Vec<BTreeMap<&str, f64>> = (0..2)
+        .map(|h| {
+            let mut sums: BTreeMap<&str, (f64, usize)> = BTreeMap::new();
+            for (_, o) in data.objects.iter().enumerate().filter(|(i, _)| i % 2 != h) {
+                for v in o.rooms.values().flatten() {
+                    let e = sums.entry(v.receptacle.as_str()).or_default();
+                    e.0 += f64::from(v.correct) / 10.0;
+                    e.1 += 1;
+                }
+            }
+            sums.into_iter()
+                .map(|(k, (s, n))| (k, s / n as f64))
+                .collect()
+        })
+        .collect();
     let plain = reasoner.with_household(None);
     let with_prior: Vec<EmbeddedReasoner> = halves
         .into_iter()
@@ -293,6 +312,31 @@ pub fn examples_benchmark(
                     r.contents.clear();
                 }
                 best(&plain, &q)
+            }),
+        ),
+        (
+            "labels only + prior from the other half (examples removed)",
+            Box::new(|s, t| {
+                let mut q = s.query(t, false);
+                for r in &mut q.receptacles {
+                    r.contents.clear();
+                }
+                best(&with_prior[s.half], &q)
+            }),
+        ),
+        (
+            "reference: receptacle base rate of the other half (no object information)",
+            Box::new(|s, _| {
+                // The first of the highest, in the scenario's (sorted) receptacle order.
+                let rate = |r: &Receptacle| base_rate[s.half].get(r.label.as_str()).copied();
+                let mut best: Option<(&Receptacle, f64)> = None;
+                for r in &s.receptacles {
+                    let v = rate(r).unwrap_or(0.0);
+                    if best.is_none_or(|(_, b)| v > b) {
+                        best = Some((r, v));
+                    }
+                }
+                Ok(best.map(|(r, _)| r.name.clone()).unwrap_or_default())
             }),
         ),
         (

@@ -3,7 +3,7 @@
 use mujoco_rs::prelude::*;
 use spots_core::BackendError;
 use spots_core::math::{DQuat, DVec3, Pose};
-use spots_core::physics::{BodyState, PhysicsWorld, TargetSim};
+use spots_core::physics::{BodyState, PhysicsWorld, SimSnapshot, TargetSim};
 
 use super::{CompiledScene, err};
 
@@ -106,6 +106,17 @@ impl PhysicsWorld for MujocoWorld {
     }
 }
 
+/// `mjSTATE_INTEGRATION`: everything `mj_step` reads from one step to the next.
+const INTEGRATION: u32 = MjtState::mjSTATE_INTEGRATION as u32;
+
+/// A [`MujocoSim`]'s state copied by [`TargetSim::snapshot`], with the address of the world it
+/// belongs to.
+struct MujocoSnapshot {
+    world: usize,
+    state: Box<[f64]>,
+    diverged: bool,
+}
+
 /// One worker's simulation state.
 struct MujocoSim<'w> {
     world: &'w MujocoWorld,
@@ -166,6 +177,33 @@ impl TargetSim for MujocoSim<'_> {
         let qvel = self.data.qvel_mut();
         qvel[v..v + 3].copy_from_slice(&lin_new.to_array());
         qvel[v + 3..v + 6].copy_from_slice(&w_local.to_array());
+    }
+
+    fn snapshot(&self) -> Option<SimSnapshot> {
+        // The integration state (time, qpos, qvel, act, warm start, controls, applied forces,
+        // mocap, user data) is what MuJoCo needs to carry on exactly (`mj_getState`).
+        Some(SimSnapshot(Box::new(MujocoSnapshot {
+            world: std::ptr::from_ref(self.world) as usize,
+            state: self.data.state(INTEGRATION),
+            diverged: self.diverged,
+        })))
+    }
+
+    fn restore(&mut self, snapshot: &SimSnapshot) -> bool {
+        let Some(s) = snapshot.0.downcast_ref::<MujocoSnapshot>() else {
+            return false;
+        };
+        if s.world != std::ptr::from_ref(self.world) as usize {
+            return false;
+        }
+        // mj_resetData first, so that warning counters and derived quantities start as after
+        // a reset; then the saved integration state.
+        self.data.reset();
+        if self.data.set_state(&s.state, INTEGRATION).is_err() {
+            return false;
+        }
+        self.diverged = s.diverged;
+        true
     }
 
     fn target_state(&self) -> BodyState {
