@@ -1,7 +1,10 @@
 //! Rapier backend benchmarks: rollouts per second, the full `verify` of the shipped
 //! `dish_rack_medium` scene (600 candidates), and coarse to fine against every candidate
 //! (`search/{rack}/coarse_to_fine` against `search/{rack}/exhaustive`, no reasoner, on the
-//! three shipped dish racks; the baseline is the exhaustive run of the same rack).
+//! three shipped dish racks; the baseline is the exhaustive run of the same rack), and the
+//! confirmation rollouts of the 15 poses a `dish_rack_medium` query confirms, each settled
+//! once (`confirmations/settled_once`, what `verify` does) against each confirmation
+//! simulated from the start (`confirmations/from_start`, the baseline; same results).
 //!
 //! `cargo bench -p spots-physics --bench rapier`
 
@@ -63,6 +66,54 @@ fn bench(c: &mut Criterion) {
                 &|_| {},
             )
             .expect("verify")
+        })
+    });
+    g.finish();
+
+    // The poses a default query confirms: its returned samples and modes.
+    let run = spots_core::verify(
+        &src,
+        &RapierBackend::default(),
+        &VerifyOptions::default(),
+        &|_| {},
+    )
+    .expect("verify");
+    let todo: Vec<(usize, spots_core::math::Pose)> = run
+        .result
+        .candidates
+        .iter()
+        .chain(&run.result.modes)
+        .filter_map(|s| Some((s.index, run.result.tested[s.index].start?.to_pose())))
+        .collect();
+    let p = &prepared.params;
+    let sched = rollout::Schedule::new(world.timestep(), p);
+    let mut g = c.benchmark_group("confirmations");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements((todo.len() * p.confirmations) as u64));
+    g.bench_function("from_start", |b| {
+        b.iter(|| {
+            use rayon::prelude::*;
+            let jobs: Vec<(usize, usize)> = (0..todo.len())
+                .flat_map(|t| (0..p.confirmations).map(move |j| (t, j)))
+                .collect();
+            jobs.par_iter()
+                .map_init(
+                    || world.new_sim().expect("sim"),
+                    |sim, &(t, j)| {
+                        let (index, start) = &todo[t];
+                        let k = rollout::confirmation_kicks(p.seed, *index, j, p, &sched);
+                        rollout::run_one(sim.as_mut(), start, &k, &sched, p, &prepared.symmetry)
+                            .expect("rollout")
+                            .stable
+                    },
+                )
+                .collect::<Vec<bool>>()
+        })
+    });
+    g.bench_function("settled_once", |b| {
+        b.iter(|| {
+            rollout::confirmation_rollouts(world.as_ref(), &todo, p, &prepared.symmetry)
+                .expect("confirmations")
         })
     });
     g.finish();
