@@ -1,6 +1,7 @@
 //! Confirmation rollouts settle each pose once and carry on from a copy of the settled state
 //! (`TargetSim::snapshot`): every confirmation must be identical, bit for bit, to the same
-//! rollout simulated from the start, on both engines, for stable and unstable poses alike.
+//! rollout simulated from the start, on both engines, for stable and unstable poses alike, and
+//! on an articulated MJCF world (held arm, loose plate, keyframe) under MuJoCo.
 
 use std::path::{Path, PathBuf};
 
@@ -13,11 +14,15 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// Every rollout of `confirmation_rollouts` against `run_one` from the start, on poses of the
-/// dish rack that the search placed (stable and unstable ones).
-fn confirmations_match_rollouts_from_the_start(backend: &dyn PhysicsBackend) {
-    let src = spots_core::load_scene(&root().join("assets/scenes/dish_rack_medium.json"))
-        .expect("scene loads");
+/// Every rollout of `confirmation_rollouts` against `run_one` from the start, on poses of
+/// the scene that the search placed (up to 8 stable and 8 unstable ones, at least
+/// `min_each` of each).
+fn confirmations_match_rollouts_from_the_start(
+    backend: &dyn PhysicsBackend,
+    scene: &Path,
+    min_each: usize,
+) {
+    let src = spots_core::load_scene(scene).expect("scene loads");
     let opts = VerifyOptions::default();
     let run = spots_core::verify(&src, backend, &opts, &|_| {}).expect("verify runs");
     let placed: Vec<(usize, Pose, bool)> = run
@@ -29,7 +34,7 @@ fn confirmations_match_rollouts_from_the_start(backend: &dyn PhysicsBackend) {
     let stable: Vec<_> = placed.iter().filter(|p| p.2).take(8).collect();
     let unstable: Vec<_> = placed.iter().filter(|p| !p.2).take(8).collect();
     assert!(
-        stable.len() >= 4 && unstable.len() >= 4,
+        stable.len() >= min_each.max(1) && unstable.len() >= min_each,
         "{} stable, {} unstable",
         stable.len(),
         unstable.len()
@@ -75,13 +80,63 @@ fn confirmations_match_rollouts_from_the_start(backend: &dyn PhysicsBackend) {
 
 #[test]
 fn rapier_confirmations_carry_on_from_the_settled_state_exactly() {
-    confirmations_match_rollouts_from_the_start(&spots_physics::RapierBackend::default());
+    confirmations_match_rollouts_from_the_start(
+        &spots_physics::RapierBackend::default(),
+        &root().join("assets/scenes/dish_rack_medium.json"),
+        4,
+    );
 }
 
 #[cfg(feature = "mujoco")]
 #[test]
 fn mujoco_confirmations_carry_on_from_the_settled_state_exactly() {
-    confirmations_match_rollouts_from_the_start(&spots_physics::MujocoBackend);
+    confirmations_match_rollouts_from_the_start(
+        &spots_physics::MujocoBackend,
+        &root().join("assets/scenes/dish_rack_medium.json"),
+        4,
+    );
+}
+
+/// `assets/mjcf/arm_world.xml` (an arm held at its keyframe with actuators, a tendon and an
+/// equality constraint, a loose plate) in a temporary directory, with placeholders for the
+/// visual meshes the repository lacks (as `mujoco_articulated.rs` does), and a scene that
+/// places a 5 cm cube on its table.
+#[cfg(feature = "mujoco")]
+fn arm_world() -> (tempfile::TempDir, PathBuf) {
+    let mjcf = root().join("assets/mjcf");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    std::fs::create_dir_all(d.join("parts")).expect("mkdir");
+    std::fs::create_dir_all(d.join("arm_meshes")).expect("mkdir");
+    std::fs::copy(mjcf.join("arm_world.xml"), d.join("arm_world.xml")).expect("copy");
+    std::fs::copy(mjcf.join("parts/arm.xml"), d.join("parts/arm.xml")).expect("copy");
+    let tetrahedron = "v 0 0 0\nv 0.01 0 0\nv 0 0.01 0\nv 0 0 0.01\n\
+                       f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+    for m in [
+        "shoulder_visual.obj",
+        "upperarm_visual.obj",
+        "forearm_visual.obj",
+    ] {
+        std::fs::write(d.join("arm_meshes").join(m), tetrahedron).expect("write");
+    }
+    let scene = d.join("scene.json");
+    std::fs::write(
+        &scene,
+        r#"{"version": 1, "mjcf": {"file": "arm_world.xml", "keyframe": "turned"},
+            "target": {"name": "block", "geometry": {"type": "box", "size": [0.05, 0.05, 0.05]},
+                       "density": 600.0, "orientations": [{"name": "flat"}]},
+            "candidates": {"on": ["table"], "spacing": 0.1},
+            "params": {"seed": 0}}"#,
+    )
+    .expect("write");
+    (dir, scene)
+}
+
+#[cfg(feature = "mujoco")]
+#[test]
+fn mujoco_confirmations_on_an_articulated_world_carry_on_exactly() {
+    let (_dir, scene) = arm_world();
+    confirmations_match_rollouts_from_the_start(&spots_physics::MujocoBackend, &scene, 0);
 }
 
 #[test]
