@@ -35,6 +35,8 @@ const TRAILING: &[&str] = &[
     "go", "goes", "belong", "belongs", "should", "must", "can", "are", "is", "be", "get", "kept",
     "stored", "placed", "put", "always", "all",
 ];
+/// The words of [`TRAILING`] that need a verb after them.
+const MODALS: &[&str] = &["should", "must", "can"];
 /// Phrases that make a rule the default for every object no other rule matches.
 const REST: &[&str] = &[
     "everything else",
@@ -106,6 +108,10 @@ fn pieces(instruction: &str) -> Vec<String> {
 fn rule_in(clause: &str, receptacles: &[Receptacle]) -> Option<(String, usize)> {
     let words = tokens(clause);
     let text = format!(" {} ", words.join(" "));
+    // Receptacle names match with their hyphens as spaces (as `normalise` writes them); the
+    // subject keeps them until its leading verbs are stripped. Both texts have the same byte
+    // offsets.
+    let spaced = text.replace('-', " ");
     // Every mention of a receptacle that follows a preposition is a candidate; the longest
     // phrase wins ("top shelf" over "shelf"), then the earliest. A label shared by several
     // receptacles names none of them.
@@ -128,7 +134,7 @@ fn rule_in(clause: &str, receptacles: &[Receptacle]) -> Option<(String, usize)> 
             }
             let needle = format!(" {p} ");
             let mut from = 0;
-            while let Some(off) = text[from..].find(&needle) {
+            while let Some(off) = spaced[from..].find(&needle) {
                 candidates.push((p.split_whitespace().count(), from + off, i));
                 from += off + 1;
             }
@@ -167,13 +173,22 @@ fn subject_before(text: &str) -> Option<String> {
     while what.first().is_some_and(|w| LEADING.contains(w)) {
         what.remove(0);
     }
-    while what.last().is_some_and(|w| TRAILING.contains(w)) {
+    // A modal ends the subject only before a verb ("books can go on the shelf"): right before
+    // the preposition it is part of the name ("the tomato soup can in the cabinet").
+    let mut verb_stripped = false;
+    while let Some(w) = what.last().filter(|w| TRAILING.contains(w)) {
+        if MODALS.contains(w) && !verb_stripped {
+            break;
+        }
+        verb_stripped = true;
         what.pop();
     }
     if what.is_empty() {
         return None;
     }
-    Some(what.join(" "))
+    // Hyphens only kept a word whole for the stripping above: "the set-top box" is about a
+    // "set top box", not a "top box" to be set somewhere.
+    Some(what.join(" ").replace('-', " "))
 }
 
 /// "ones" takes the noun of the rule before ("dark ones" after "light clothes" is "dark
@@ -194,12 +209,18 @@ fn resolve(what: &str, previous: Option<&str>) -> Option<String> {
     Some(what.to_owned())
 }
 
-/// Lowercase words; hyphens and other punctuation become spaces.
+/// Lowercase words; punctuation becomes spaces, apart from a hyphen inside a word.
 fn tokens(s: &str) -> Vec<String> {
-    s.to_lowercase()
-        .chars()
-        .map(|c| {
-            if c.is_alphanumeric() || c == '\'' {
+    let chars: Vec<char> = s.to_lowercase().chars().collect();
+    let alnum = |i: Option<&char>| i.is_some_and(|c| c.is_alphanumeric());
+    chars
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| {
+            // A hyphen inside a word stays ("set-top box" is not "set" and "top box").
+            let inner_hyphen =
+                c == '-' && i > 0 && alnum(chars.get(i - 1)) && alnum(chars.get(i + 1));
+            if c.is_alphanumeric() || c == '\'' || inner_hyphen {
                 c
             } else {
                 ' '
@@ -253,6 +274,41 @@ mod tests {
         assert_eq!(
             read("Salt and pepper go on the shelf.", &r),
             [(Some("salt and pepper".to_owned()), 2)]
+        );
+    }
+
+    #[test]
+    fn a_hyphenated_word_is_not_a_verb() {
+        // "set" leads a rule as a verb ("set the cups on the table"), not inside "set-top".
+        let r = recs(&[("cabinet", "bottom cabinet"), ("console", "console table")]);
+        assert_eq!(
+            read(
+                "Put the spatula in the bottom cabinet; the set-top box and the speaker in \
+                 the console table. Set the cups on the console-table.",
+                &r
+            ),
+            [
+                (Some("spatula".to_owned()), 0),
+                (Some("set top box and the speaker".to_owned()), 1),
+                (Some("cups".to_owned()), 1),
+            ]
+        );
+    }
+
+    #[test]
+    fn a_modal_needs_a_verb() {
+        let r = recs(&[("cabinet", "bottom cabinet"), ("shelf", "shelf")]);
+        assert_eq!(
+            read(
+                "Put the tomato soup can in the bottom cabinet; books can go on the shelf, \
+                 pens should be kept on the shelf",
+                &r
+            ),
+            [
+                (Some("tomato soup can".to_owned()), 0),
+                (Some("books".to_owned()), 1),
+                (Some("pens".to_owned()), 1),
+            ]
         );
     }
 
