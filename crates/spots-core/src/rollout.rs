@@ -364,7 +364,8 @@ pub fn confirmation_kicks(
 }
 
 /// Runs the `params.confirmations` confirmation rollouts of each `(index, start)`, fanned out
-/// with rayon; a candidate is confirmed when all of them are stable.
+/// with rayon; a candidate is confirmed when all of them are stable. Each pose is settled
+/// once (see [`confirmation_rollouts`]); only the verdicts are kept.
 ///
 /// # Errors
 /// The first backend failure.
@@ -374,9 +375,9 @@ pub fn confirm_all(
     p: &Params,
     symmetry: &Symmetry,
 ) -> Result<Vec<bool>, BackendError> {
-    Ok(confirmation_rollouts(world, todo, p, symmetry)?
+    Ok(confirmations(world, todo, p, symmetry, &|r| r.stable)?
         .iter()
-        .map(|rs| rs.iter().all(|r| r.stable))
+        .map(|v| v.iter().all(|x| *x))
         .collect())
 }
 
@@ -388,7 +389,8 @@ pub fn confirm_all(
 /// results identical to simulating each from the start (a pose that fails while settling
 /// fails every confirmation the same way). A backend that cannot copy its state simulates
 /// each confirmation from the start. Fanned out with rayon, first over poses, then over
-/// their confirmations.
+/// their confirmations, [`CONFIRM_CHUNK`] poses at a time, so that at most that many copies
+/// are held at once. Every trajectory is kept: [`confirm_all`] keeps only the verdicts.
 ///
 /// # Errors
 /// The first backend failure.
@@ -398,10 +400,24 @@ pub fn confirmation_rollouts(
     p: &Params,
     symmetry: &Symmetry,
 ) -> Result<Vec<Vec<Rollout>>, BackendError> {
+    confirmations(world, todo, p, symmetry, &|r| r)
+}
+
+/// Poses settled, and their copies held, at a time by [`confirmation_rollouts`].
+pub const CONFIRM_CHUNK: usize = 64;
+
+/// [`confirmation_rollouts`], keeping `keep` of each rollout.
+fn confirmations<T: Clone + Send + Sync>(
+    world: &dyn PhysicsWorld,
+    todo: &[(usize, Pose)],
+    p: &Params,
+    symmetry: &Symmetry,
+    keep: &(dyn Fn(Rollout) -> T + Sync),
+) -> Result<Vec<Vec<T>>, BackendError> {
     /// A pose after its settling phase.
-    enum Settled {
+    enum Settled<T> {
         /// Decided while settling (unstable): every confirmation ends this way.
-        Ended(Rollout),
+        Ended(T),
         /// Settled: the schedule's state and the simulation's.
         At(Box<Run>, SimSnapshot),
         /// The backend cannot copy its state.
@@ -412,55 +428,59 @@ pub fn confirmation_rollouts(
     if n == 0 {
         return Ok(vec![Vec::new(); todo.len()]);
     }
-    let settled: Vec<Settled> = todo
-        .par_iter()
-        .map_init(
-            || world.new_sim(),
-            |sim, (_, start)| {
-                let sim = sim.as_mut().map_err(|e| e.clone())?;
-                sim.reset(start);
-                let mut run = Run::new(start, &sched, p, symmetry);
-                Ok(match run.advance(sim.as_mut(), &[], &sched, p, true)? {
-                    Some(end) => Settled::Ended(run.finish(start, end)),
-                    None => match sim.snapshot() {
-                        Some(snap) => Settled::At(Box::new(run), snap),
-                        None => Settled::Again,
-                    },
-                })
-            },
-        )
-        .collect::<Result<_, BackendError>>()?;
-    let jobs: Vec<(usize, usize)> = (0..todo.len())
-        .filter(|t| !matches!(settled[*t], Settled::Ended(_)))
-        .flat_map(|t| (0..n).map(move |j| (t, j)))
-        .collect();
-    let done: Vec<Rollout> = jobs
-        .par_iter()
-        .map_init(
-            || world.new_sim(),
-            |sim, &(t, j)| {
-                let (index, start) = &todo[t];
-                let sim = sim.as_mut().map_err(|e| e.clone())?;
-                let k = confirmation_kicks(p.seed, *index, j, p, &sched);
-                match &settled[t] {
-                    Settled::At(run, snap) if sim.restore(snap) => {
-                        let mut run = run.as_ref().clone();
-                        let end = run.run_to_end(sim.as_mut(), &k, &sched, p)?;
-                        Ok(run.finish(start, end))
-                    }
-                    _ => run_one(sim.as_mut(), start, &k, &sched, p, symmetry),
-                }
-            },
-        )
-        .collect::<Result<_, BackendError>>()?;
-    let mut done = done.into_iter();
-    Ok(settled
-        .into_iter()
-        .map(|s| match s {
-            Settled::Ended(r) => vec![r; n],
-            _ => done.by_ref().take(n).collect(),
-        })
-        .collect())
+    let mut out: Vec<Vec<T>> = Vec::with_capacity(todo.len());
+    for chunk in todo.chunks(CONFIRM_CHUNK) {
+        let settled: Vec<Settled<T>> = chunk
+            .par_iter()
+            .map_init(
+                || world.new_sim(),
+                |sim, (_, start)| {
+                    let sim = sim.as_mut().map_err(|e| e.clone())?;
+                    sim.reset(start);
+                    let mut run = Run::new(start, &sched, p, symmetry);
+                    Ok(match run.advance(sim.as_mut(), &[], &sched, p, true)? {
+                        Some(end) => Settled::Ended(keep(run.finish(start, end))),
+                        None => match sim.snapshot() {
+                            Some(snap) => Settled::At(Box::new(run), snap),
+                            None => Settled::Again,
+                        },
+                    })
+                },
+            )
+            .collect::<Result<_, BackendError>>()?;
+        let jobs: Vec<(usize, usize)> = (0..chunk.len())
+            .filter(|t| !matches!(settled[*t], Settled::Ended(_)))
+            .flat_map(|t| (0..n).map(move |j| (t, j)))
+            .collect();
+        let done: Vec<T> = jobs
+            .par_iter()
+            .map_init(
+                || world.new_sim(),
+                |sim, &(t, j)| {
+                    let (index, start) = &chunk[t];
+                    let sim = sim.as_mut().map_err(|e| e.clone())?;
+                    let k = confirmation_kicks(p.seed, *index, j, p, &sched);
+                    let r = match &settled[t] {
+                        Settled::At(run, snap) if sim.restore(snap) => {
+                            let mut run = run.as_ref().clone();
+                            let end = run.run_to_end(sim.as_mut(), &k, &sched, p)?;
+                            run.finish(start, end)
+                        }
+                        _ => run_one(sim.as_mut(), start, &k, &sched, p, symmetry)?,
+                    };
+                    Ok(keep(r))
+                },
+            )
+            .collect::<Result<_, BackendError>>()?;
+        let mut done = done.into_iter();
+        for s in settled {
+            out.push(match s {
+                Settled::Ended(r) => vec![r; n],
+                _ => done.by_ref().take(n).collect(),
+            });
+        }
+    }
+    Ok(out)
 }
 
 /// Runs every candidate's rollout, fanned out with rayon on the current thread pool; the

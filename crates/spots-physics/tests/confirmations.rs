@@ -76,6 +76,22 @@ fn confirmations_match_rollouts_from_the_start(
         failed_while_settling < todo.len(),
         "{failed_while_settling}"
     );
+
+    // Over several chunks of poses, the verdicts keep their order.
+    let many: Vec<(usize, Pose)> = todo
+        .iter()
+        .copied()
+        .cycle()
+        .take(2 * rollout::CONFIRM_CHUNK + 3)
+        .collect();
+    let verdicts = rollout::confirm_all(world.as_ref(), &many, &p, symmetry).expect("runs");
+    let want: Vec<bool> = shared
+        .iter()
+        .map(|rs| rs.iter().all(|r| r.stable))
+        .cycle()
+        .take(many.len())
+        .collect();
+    assert_eq!(verdicts, want);
 }
 
 #[test]
