@@ -273,8 +273,9 @@ pub fn examples_benchmark(
             prior.without(&held)
         })
         .collect();
-    // Reference row: each receptacle's share of votes over the other half's objects, with no
-    // information about the object at all (what annotators call right there in general).
+    // Reference row: each receptacle's mean share of "correct" votes over the other half's
+    // (object, room) votes for it, with no information about the object at all (what
+    // annotators call right there in general).
     let base_rate: Vec<BTreeMap<&str, f64>> = (0..2)
         .map(|h| {
             let mut sums: BTreeMap<&str, (f64, usize)> = BTreeMap::new();
@@ -331,6 +332,7 @@ pub fn examples_benchmark(
                 let rate = |r: &Receptacle| base_rate[s.half].get(r.label.as_str()).copied();
                 let mut best: Option<(&Receptacle, f64)> = None;
                 for r in &s.receptacles {
+                    // A receptacle the other half has no votes for has no evidence: 0.
                     let v = rate(r).unwrap_or(0.0);
                     if best.is_none_or(|(_, b)| v > b) {
                         best = Some((r, v));

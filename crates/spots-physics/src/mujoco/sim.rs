@@ -193,17 +193,18 @@ impl TargetSim for MujocoSim<'_> {
         let Some(s) = snapshot.0.downcast_ref::<MujocoSnapshot>() else {
             return false;
         };
-        if s.world != std::ptr::from_ref(self.world) as usize {
+        // Checked before anything changes: `set_state` only fails on a short buffer.
+        if s.world != std::ptr::from_ref(self.world) as usize
+            || s.state.len() != self.world.model.state_size(INTEGRATION)
+        {
             return false;
         }
         // mj_resetData first, so that warning counters and derived quantities start as after
         // a reset; then the saved integration state.
         self.data.reset();
-        if self.data.set_state(&s.state, INTEGRATION).is_err() {
-            return false;
-        }
+        let written = self.data.set_state(&s.state, INTEGRATION).is_ok();
         self.diverged = s.diverged;
-        true
+        written
     }
 
     fn target_state(&self) -> BodyState {
