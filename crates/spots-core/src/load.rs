@@ -846,6 +846,16 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
             ),
         ));
     }
+    if !(1..=crate::rollout::MAX_LANES).contains(&p.lanes) {
+        return Err(SceneError::new(
+            "params.lanes",
+            format!(
+                "must be in [1, {}], got {}",
+                crate::rollout::MAX_LANES,
+                p.lanes
+            ),
+        ));
+    }
     let sp = &p.search;
     for (v, lo, f) in [
         (sp.coarse, 1.0, "params.search.coarse"),

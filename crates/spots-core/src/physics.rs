@@ -6,7 +6,10 @@
 //! live above this trait in [`crate::rollout`], so every engine is judged by the same code.
 //!
 //! Implementing it for another engine takes four methods: build the world, make a sim,
-//! reset it to a target pose, and step it (plus velocity kicks and a state read-out).
+//! reset it to a target pose, and step it (plus velocity kicks and a state read-out). Two
+//! things are optional, with defaults that do without: copying a sim's state
+//! ([`TargetSim::snapshot`]) and running several rollouts in one simulation
+//! ([`PhysicsWorld::new_lanes`]).
 
 use std::any::Any;
 use std::path::Path;
@@ -132,6 +135,43 @@ pub trait PhysicsWorld: Send + Sync {
     /// # Errors
     /// When the engine cannot allocate a simulation.
     fn new_sim(&self) -> Result<Box<dyn TargetSim + '_>, BackendError>;
+
+    /// A fresh simulation of several targets side by side, for one worker, when the engine
+    /// can run them in one world without any effect of one on another; `Ok(None)` (the
+    /// default) when it cannot, and each rollout gets a [`TargetSim`] of its own instead.
+    ///
+    /// # Errors
+    /// When the engine cannot allocate a simulation.
+    fn new_lanes(&self) -> Result<Option<Box<dyn LaneSim + '_>>, BackendError> {
+        Ok(None)
+    }
+}
+
+/// Several rollouts of the target in one simulation, one *lane* each: a lane's target
+/// touches the scene and nothing of another lane, so the lanes are independent
+/// simulations that share the engine's work (rapier's solver fills its SIMD lanes with the
+/// contacts of several targets). A lane's results can differ from a [`TargetSim`]'s in the
+/// last digits (the solver orders the constraints of one target differently when others are
+/// present), never in anything else; the same lanes and the same calls give the same results.
+pub trait LaneSim {
+    /// Resets to the scene's initial state with one target at each of `poses` (lane `l` at
+    /// `poses[l]`), at rest, time zero.
+    fn reset(&mut self, poses: &[Pose]);
+
+    /// Advances every lane still in the simulation `n` timesteps.
+    ///
+    /// # Errors
+    /// When the engine reports a failure.
+    fn step(&mut self, n: usize) -> Result<(), BackendError>;
+
+    /// Adds a velocity change to lane `lane`'s target, as [`TargetSim::kick`].
+    fn kick(&mut self, lane: usize, dv: DVec3, dw: DVec3);
+
+    /// Lane `lane`'s target's current state.
+    fn target_state(&self, lane: usize) -> BodyState;
+
+    /// Takes lane `lane`'s target out of the simulation: its rollout has ended.
+    fn retire(&mut self, lane: usize);
 }
 
 /// Per-worker simulation state of one rollout at a time.

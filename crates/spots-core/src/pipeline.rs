@@ -359,7 +359,9 @@ impl Query {
             .get_or_init(|| fingerprint(&self.src, &self.params, &self.backend))
     }
 
-    /// Places and simulates the candidates `indices`, in that order (rayon, current pool).
+    /// Places and simulates the candidates `indices`, in that order (rayon, current pool),
+    /// each alone (`params.lanes` does not apply: a shard's rollouts must not depend on
+    /// which candidates share its simulation).
     fn rollouts(
         &self,
         indices: &[usize],
@@ -371,14 +373,16 @@ impl Query {
             .map(|&i| candidates::place(&self.scene, &self.cands[i]))
             .collect();
         progress(ProgressEvent::Candidates(indices.len()));
-        self.simulate(indices, &placements, progress, cancel)
+        self.simulate(indices, &placements, 1, progress, cancel)
     }
 
-    /// Simulates the candidates `indices` from their `placements` (one each, in order).
+    /// Simulates the candidates `indices` from their `placements` (one each, in order),
+    /// `lanes` at a time ([`rollout::run_all`]).
     fn simulate(
         &self,
         indices: &[usize],
         placements: &[Placement],
+        lanes: usize,
         progress: &(dyn Fn(ProgressEvent) + Sync),
         cancel: Option<&std::sync::atomic::AtomicBool>,
     ) -> Result<Vec<Rollout>, SpotsError> {
@@ -393,6 +397,7 @@ impl Query {
             placements,
             &self.params,
             &self.scene.symmetry,
+            lanes,
             &|| progress(ProgressEvent::RolloutDone),
             &cancelled,
         )
@@ -464,7 +469,10 @@ impl Query {
             planned += idx.len();
             progress(ProgressEvent::Candidates(planned));
             let ps: Vec<Placement> = idx.iter().map(|&i| placements[i]).collect();
-            for (&i, r) in idx.iter().zip(self.simulate(idx, &ps, progress, cancel)?) {
+            for (&i, r) in
+                idx.iter()
+                    .zip(self.simulate(idx, &ps, self.params.lanes, progress, cancel)?)
+            {
                 rollouts[i] = r;
             }
             Ok(())
@@ -979,6 +987,15 @@ fn sample_stage(
                     .collect(),
                 params.kde_bandwidth,
             )?;
+            let edens: Vec<f64> = eligible.iter().map(|&k| dens[k]).collect();
+            // The density's modes, best first: the first `params.modes` of them are confirmed
+            // with the first batch of draws (one call, so the confirmations share lanes).
+            let mut pending: std::collections::VecDeque<usize> = sampler
+                .modes(&edens)
+                .into_iter()
+                .map(|m| eligible[m])
+                .collect();
+            let mut first_modes: Vec<usize> = pending.iter().take(params.modes).copied().collect();
             let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x5EED_5A3F_1E5D_0001);
             let mut chosen: Vec<usize> = Vec::new();
             let want = params.samples.min(eligible.len());
@@ -998,7 +1015,9 @@ fn sample_stage(
                         batch.push(k);
                     }
                 }
-                confirm_batch(&batch, &mut verdict, &stable_idx, rollouts, params, confirm)?;
+                let mut both = batch.clone();
+                both.extend(first_modes.drain(..).filter(|k| !batch.contains(k)));
+                confirm_batch(&both, &mut verdict, &stable_idx, rollouts, params, confirm)?;
                 chosen.extend(batch.into_iter().filter(|k| verdict[k]));
             }
             chosen.sort_by(|a, b| dens[*b].total_cmp(&dens[*a]).then(a.cmp(b)));
@@ -1007,13 +1026,7 @@ fn sample_stage(
                 returned_candidate(scene, &cands[i], &rollouts[i], r_r[i], weights[i], dens[k])
             };
             returned = chosen.into_iter().map(make).collect();
-            let edens: Vec<f64> = eligible.iter().map(|&k| dens[k]).collect();
-            // The density's modes, best first, each confirmed like a draw.
-            let mut pending: std::collections::VecDeque<usize> = sampler
-                .modes(&edens)
-                .into_iter()
-                .map(|m| eligible[m])
-                .collect();
+            // The modes, each confirmed like a draw (the first ones already are).
             let mut mode_ks: Vec<usize> = Vec::new();
             while mode_ks.len() < params.modes && !pending.is_empty() {
                 let need = params.modes - mode_ks.len();

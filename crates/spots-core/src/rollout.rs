@@ -7,7 +7,8 @@
 //! velocity changes spread evenly over its first half. The rollout ends as soon as its
 //! outcome is decided: a criterion limit is crossed (unstable), or every kick has been
 //! applied and the target is at rest again (stable). Poses are sampled every
-//! `sample_interval` seconds.
+//! `sample_interval` seconds. [`run_one`] drives one rollout on a [`TargetSim`];
+//! [`run_lanes`] drives several at once, one per lane of a [`LaneSim`], with the same schedule.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -17,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::candidates::{Candidate, Placement};
 use crate::error::BackendError;
 use crate::math::{DVec3, Pose, PoseOut};
-use crate::physics::{BodyState, PhysicsWorld, SimSnapshot, TargetSim};
+use crate::physics::{BodyState, LaneSim, PhysicsWorld, SimSnapshot, TargetSim};
 use crate::scene::{Params, Symmetry};
 use crate::stability::{EndReason, Monitor};
 
@@ -164,6 +165,11 @@ fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// The sample of the perturbation phase of the last of `kicks`.
+fn last_kick(kicks: &[Kick]) -> Option<usize> {
+    kicks.iter().map(|k| k.at_sample).max()
+}
+
 /// Sample index of kick `k` of `n`, spread evenly over `span` samples.
 fn kick_sample(k: usize, n: usize, span: usize) -> usize {
     if n > 1 { k * span / (n - 1) } else { 0 }
@@ -185,6 +191,68 @@ pub fn run_one(
     let mut run = Run::new(start, sched, p, symmetry);
     let end = run.run_to_end(sim, kicks, sched, p)?;
     Ok(run.finish(start, end))
+}
+
+/// The most lanes a scene may ask for (`params.lanes`).
+pub const MAX_LANES: usize = 64;
+
+/// `jobs` cut into the fewest groups of at most `lanes`, of sizes that differ by at most one
+/// (10 jobs at 8 lanes: two groups of 5, which two workers finish together). The groups
+/// depend only on the jobs and `lanes`.
+fn lane_groups<J>(jobs: &[J], lanes: usize) -> Vec<&[J]> {
+    let g = jobs.len().div_ceil(lanes.max(1));
+    (0..g)
+        .map(|k| &jobs[k * jobs.len() / g..(k + 1) * jobs.len() / g])
+        .collect()
+}
+
+/// Simulates one rollout per `(start, kicks)` job as the lanes of `sim`, all at once, each
+/// with exactly [`run_one`]'s schedule; a lane leaves the simulation as soon as its rollout
+/// ends, and `done` is called then. The rollouts come back in the order of `jobs`.
+///
+/// # Errors
+/// A backend failure while stepping.
+pub fn run_lanes(
+    sim: &mut dyn LaneSim,
+    jobs: &[(Pose, Vec<Kick>)],
+    sched: &Schedule,
+    p: &Params,
+    symmetry: &Symmetry,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<Rollout>, BackendError> {
+    let starts: Vec<Pose> = jobs.iter().map(|(start, _)| *start).collect();
+    sim.reset(&starts);
+    let last: Vec<Option<usize>> = jobs.iter().map(|(_, k)| last_kick(k)).collect();
+    let mut runs: Vec<Option<Run>> = starts
+        .iter()
+        .map(|s| Some(Run::new(s, sched, p, symmetry)))
+        .collect();
+    let mut out: Vec<Option<Rollout>> = vec![None; jobs.len()];
+    let mut live: Vec<usize> = (0..jobs.len()).collect();
+    while !live.is_empty() {
+        for &l in &live {
+            if let Some(run) = runs[l].as_mut() {
+                run.kick_due(&jobs[l].1, &mut |dv, dw| sim.kick(l, dv, dw));
+            }
+        }
+        sim.step(sched.steps_per_sample)?;
+        live.retain(|&l| {
+            let state = sim.target_state(l);
+            let Some(end) = runs[l]
+                .as_mut()
+                .and_then(|run| run.observe(&state, last[l], sched, p))
+            else {
+                return true;
+            };
+            if let Some(run) = runs[l].take() {
+                out[l] = Some(run.finish(&starts[l], end));
+            }
+            sim.retire(l);
+            done();
+            false
+        });
+    }
+    Ok(out.into_iter().flatten().collect())
 }
 
 /// A rollout in progress: everything the schedule carries from one sample to the next. The
@@ -244,57 +312,76 @@ impl Run {
         p: &Params,
         settle_only: bool,
     ) -> Result<Option<EndReason>, BackendError> {
-        let last_kick = kicks.iter().map(|k| k.at_sample).max();
+        let last_kick = last_kick(kicks);
         loop {
-            if let Some(ps) = self.perturb_start {
-                if settle_only {
-                    return Ok(None);
-                }
-                for k in kicks.iter().filter(|k| k.at_sample == self.i - ps) {
-                    sim.kick(k.dv, k.dw);
+            if settle_only && self.perturb_start.is_some() {
+                return Ok(None);
+            }
+            self.kick_due(kicks, &mut |dv, dw| sim.kick(dv, dw));
+            sim.step(sched.steps_per_sample)?;
+            if let Some(end) = self.observe(&sim.target_state(), last_kick, sched, p) {
+                return Ok(Some(end));
+            }
+        }
+    }
+
+    /// Applies, with `kick`, the kicks due before the next sample's steps.
+    fn kick_due(&mut self, kicks: &[Kick], kick: &mut dyn FnMut(DVec3, DVec3)) {
+        if let Some(ps) = self.perturb_start {
+            for k in kicks.iter().filter(|k| k.at_sample == self.i - ps) {
+                kick(k.dv, k.dw);
+                self.rest = 0;
+            }
+        }
+    }
+
+    /// Takes the state `s` after one sample's steps; `Some(reason)` when the rollout has
+    /// ended. `last_kick` is the last kick's sample ([`last_kick`]).
+    fn observe(
+        &mut self,
+        s: &BodyState,
+        last_kick: Option<usize>,
+        sched: &Schedule,
+        p: &Params,
+    ) -> Option<EndReason> {
+        self.steps += sched.steps_per_sample;
+        self.i += 1;
+        if !s.pose.is_finite() || !s.linvel.is_finite() || !s.angvel.is_finite() {
+            return Some(EndReason::Diverged);
+        }
+        self.trajectory.push(Sample {
+            t: self.i as f64 * sched.sample_dt,
+            pose: PoseOut::from(&s.pose),
+        });
+        if let Some(reason) = self.monitor.update(&s.pose) {
+            return Some(reason);
+        }
+        self.speed = [s.linvel.length(), s.angvel.length()];
+        let at_rest = self.speed[0] < p.rest_linear && self.speed[1] < p.rest_angular;
+        self.rest = if at_rest { self.rest + 1 } else { 0 };
+        match self.perturb_start {
+            None => {
+                if self.rest >= sched.rest_samples || self.i >= sched.settle_samples {
+                    self.perturb_start = Some(self.i);
                     self.rest = 0;
                 }
             }
-            sim.step(sched.steps_per_sample)?;
-            self.steps += sched.steps_per_sample;
-            self.i += 1;
-            let s: BodyState = sim.target_state();
-            if !s.pose.is_finite() || !s.linvel.is_finite() || !s.angvel.is_finite() {
-                return Ok(Some(EndReason::Diverged));
-            }
-            self.trajectory.push(Sample {
-                t: self.i as f64 * sched.sample_dt,
-                pose: PoseOut::from(&s.pose),
-            });
-            if let Some(reason) = self.monitor.update(&s.pose) {
-                return Ok(Some(reason));
-            }
-            self.speed = [s.linvel.length(), s.angvel.length()];
-            let at_rest = self.speed[0] < p.rest_linear && self.speed[1] < p.rest_angular;
-            self.rest = if at_rest { self.rest + 1 } else { 0 };
-            match self.perturb_start {
-                None => {
-                    if self.rest >= sched.rest_samples || self.i >= sched.settle_samples {
-                        self.perturb_start = Some(self.i);
-                        self.rest = 0;
-                    }
+            Some(ps) => {
+                let off = self.i - ps;
+                let kicked = last_kick.is_none_or(|l| off > l);
+                if kicked && self.rest >= sched.rest_samples {
+                    return Some(EndReason::AtRest);
                 }
-                Some(ps) => {
-                    let off = self.i - ps;
-                    let kicked = last_kick.is_none_or(|l| off > l);
-                    if kicked && self.rest >= sched.rest_samples {
-                        return Ok(Some(EndReason::AtRest));
-                    }
-                    if off >= sched.perturb_samples {
-                        return Ok(Some(if at_rest || !self.monitor.needs_rest() {
-                            EndReason::Horizon
-                        } else {
-                            EndReason::StillMoving
-                        }));
-                    }
+                if off >= sched.perturb_samples {
+                    return Some(if at_rest || !self.monitor.needs_rest() {
+                        EndReason::Horizon
+                    } else {
+                        EndReason::StillMoving
+                    });
                 }
             }
         }
+        None
     }
 
     fn finish(self, start: &Pose, end: EndReason) -> Rollout {
@@ -384,11 +471,14 @@ pub fn confirm_all(
 /// The `params.confirmations` confirmation rollouts of each `(index, start)`: for each pose,
 /// rollout `j` is [`run_one`] from `start` with [`confirmation_kicks`]`(seed, index, j)`.
 ///
-/// The settling phase does not depend on the kicks, so each pose is settled once and its
-/// confirmations carry on from a copy of the settled state ([`TargetSim::snapshot`]), with
-/// results identical to simulating each from the start (a pose that fails while settling
-/// fails every confirmation the same way). A backend that cannot copy its state simulates
-/// each confirmation from the start. Fanned out with rayon, first over poses, then over
+/// With `params.lanes` above 1, on a world that can run lanes ([`PhysicsWorld::new_lanes`]),
+/// every confirmation is simulated from the start, `params.lanes` at a time in one
+/// simulation ([`run_lanes`]; the groups follow the order of the poses, then of their
+/// confirmations). Otherwise the settling phase, which does not depend on the kicks, is
+/// simulated once per pose and its confirmations carry on from a copy of the settled state
+/// ([`TargetSim::snapshot`]), with results identical to simulating each from the start (a
+/// pose that fails while settling fails every confirmation the same way); a backend that
+/// cannot copy its state simulates each confirmation from the start. Fanned out with rayon, first over poses, then over
 /// their confirmations, [`CONFIRM_CHUNK`] poses at a time, so that at most that many copies
 /// are held at once. Every trajectory is kept: [`confirm_all`] keeps only the verdicts.
 ///
@@ -429,6 +519,36 @@ fn confirmations<T: Clone + Send + Sync>(
         return Ok(vec![Vec::new(); todo.len()]);
     }
     let mut out: Vec<Vec<T>> = Vec::with_capacity(todo.len());
+    if p.lanes > 1 && world.new_lanes()?.is_some() {
+        // Lanes: every confirmation from the start, `p.lanes` at a time in one simulation.
+        for chunk in todo.chunks(CONFIRM_CHUNK) {
+            let jobs: Vec<(Pose, Vec<Kick>)> = chunk
+                .iter()
+                .flat_map(|(index, start)| {
+                    (0..n).map(|j| (*start, confirmation_kicks(p.seed, *index, j, p, &sched)))
+                })
+                .collect();
+            let done: Vec<Vec<T>> = lane_groups(&jobs, p.lanes)
+                .into_par_iter()
+                .map_init(
+                    || world.new_lanes(),
+                    |sim, group| match sim {
+                        Ok(Some(sim)) => {
+                            let rs = run_lanes(sim.as_mut(), group, &sched, p, symmetry, &|| {})?;
+                            Ok(rs.into_iter().map(keep).collect())
+                        }
+                        Ok(None) => Err(BackendError::new("-", "lanes went away")),
+                        Err(e) => Err(e.clone()),
+                    },
+                )
+                .collect::<Result<_, BackendError>>()?;
+            let mut done = done.into_iter().flatten();
+            for _ in chunk {
+                out.push(done.by_ref().take(n).collect());
+            }
+        }
+        return Ok(out);
+    }
     for chunk in todo.chunks(CONFIRM_CHUNK) {
         let settled: Vec<Settled<T>> = chunk
             .par_iter()
@@ -484,22 +604,71 @@ fn confirmations<T: Clone + Send + Sync>(
 }
 
 /// Runs every candidate's rollout, fanned out with rayon on the current thread pool; the
-/// target has `symmetry`.
-/// Each worker owns one [`TargetSim`]; each candidate has its own seeded kicks, so the
-/// results do not depend on the number of threads.
+/// target has `symmetry`. With `lanes` above 1, on a world that can run lanes
+/// ([`PhysicsWorld::new_lanes`]), the placed candidates are simulated `lanes` at a time in
+/// one simulation, in candidate order (so the groups, and the results, depend only on the
+/// candidates and `lanes`); otherwise each worker owns one [`TargetSim`] and simulates them
+/// one by one. Each candidate has its own seeded kicks, so the results do not depend on
+/// the number of threads.
 ///
 /// # Errors
 /// The first backend failure.
+#[allow(clippy::too_many_arguments)]
 pub fn run_all(
     world: &dyn PhysicsWorld,
     candidates: &[Candidate],
     placements: &[Placement],
     p: &Params,
     symmetry: &Symmetry,
+    lanes: usize,
     progress: &(dyn Fn() + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<Rollout>, BackendError> {
     let sched = Schedule::new(world.timestep(), p);
+    if lanes > 1 && world.new_lanes()?.is_some() {
+        let not_placed = |placement: &Placement| match placement {
+            Placement::Blocked => Some(Rollout::not_placed(EndReason::Blocked)),
+            Placement::NoSupport => Some(Rollout::not_placed(EndReason::NoSupport)),
+            Placement::Placed(_) => None,
+        };
+        let mut out: Vec<Option<Rollout>> = placements.iter().map(not_placed).collect();
+        for _ in out.iter().flatten() {
+            progress();
+        }
+        let jobs: Vec<(usize, Pose)> = placements
+            .iter()
+            .enumerate()
+            .filter_map(|(t, placement)| match placement {
+                Placement::Placed(start) => Some((t, *start)),
+                _ => None,
+            })
+            .collect();
+        let groups: Vec<Vec<Rollout>> = lane_groups(&jobs, lanes)
+            .into_par_iter()
+            .map_init(
+                || world.new_lanes(),
+                |sim, group| {
+                    if cancelled() {
+                        return Err(BackendError::new("-", "cancelled"));
+                    }
+                    let sim = match sim {
+                        Ok(Some(sim)) => sim,
+                        Ok(None) => return Err(BackendError::new("-", "lanes went away")),
+                        Err(e) => return Err(e.clone()),
+                    };
+                    let lane_jobs: Vec<(Pose, Vec<Kick>)> = group
+                        .iter()
+                        .map(|&(t, start)| (start, kicks(p.seed, candidates[t].index, p, &sched)))
+                        .collect();
+                    run_lanes(sim.as_mut(), &lane_jobs, &sched, p, symmetry, progress)
+                },
+            )
+            .collect::<Result<_, BackendError>>()?;
+        for ((t, _), r) in jobs.iter().zip(groups.into_iter().flatten()) {
+            out[*t] = Some(r);
+        }
+        return Ok(out.into_iter().flatten().collect());
+    }
     candidates
         .par_iter()
         .zip(placements.par_iter())
@@ -536,6 +705,24 @@ mod tests {
         let p = Params::default();
         let sched = Schedule::new(1.0 / 240.0, &p);
         (p, sched)
+    }
+
+    #[test]
+    fn lane_groups_are_even_and_keep_the_order() {
+        let jobs: Vec<usize> = (0..10).collect();
+        let sizes = |n: usize, lanes: usize| -> Vec<usize> {
+            lane_groups(&jobs[..n], lanes)
+                .iter()
+                .map(|g| g.len())
+                .collect()
+        };
+        assert_eq!(sizes(10, 8), [5, 5]);
+        assert_eq!(sizes(8, 8), [8]);
+        assert_eq!(sizes(9, 4), [3, 3, 3]);
+        assert_eq!(sizes(10, 1), [1; 10]);
+        assert!(sizes(0, 8).is_empty());
+        let flat: Vec<usize> = lane_groups(&jobs, 3).concat();
+        assert_eq!(flat, jobs);
     }
 
     #[test]

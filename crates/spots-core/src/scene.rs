@@ -576,6 +576,15 @@ pub struct Params {
     /// above 1 times `perturbation` (`docs/scene-format.md`, "Confirmation"). One that fails is
     /// dropped and the next draw is taken; `stats.confirmed` and `stats.dropped` count them.
     pub confirmations: usize,
+    /// Rollouts simulated side by side in one physics world, one target per *lane*, that
+    /// touches the scene and nothing of another lane (default 8, in [1, 64]; 1: each rollout
+    /// alone). It applies to the coarse-to-fine rounds and the confirmations, on a backend
+    /// that can run lanes (rapier, on a scene without loose objects); `exhaustive` runs,
+    /// shards and partials simulate each candidate alone, so that a shard's rollouts do not
+    /// depend on which candidates share its world. Lanes change a rollout only in the last
+    /// digits (the solver's order of one target's contacts), and they cost rapier about half
+    /// as much (`docs/scene-format.md`, "Lanes").
+    pub lanes: usize,
     /// Which candidates are simulated: coarse to fine (the default) or every one
     /// (`exhaustive`). The rule: `docs/scene-format.md`, "Coarse to fine".
     pub search: SearchParams,
@@ -602,6 +611,7 @@ impl Default for Params {
             samples: 10,
             modes: 5,
             confirmations: 4,
+            lanes: 8,
             search: SearchParams::default(),
             mujoco: MujocoParams::default(),
         }

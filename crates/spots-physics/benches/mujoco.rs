@@ -38,6 +38,7 @@ fn bench(c: &mut Criterion) {
         .build_world(&prepared)
         .expect("rapier world");
 
+    // Each rollout alone (`lanes` 1): the engines step for step.
     let run = |world: &dyn spots_core::physics::PhysicsWorld| {
         rollout::run_all(
             world,
@@ -45,6 +46,7 @@ fn bench(c: &mut Criterion) {
             &placements,
             &prepared.params,
             &prepared.symmetry,
+            1,
             &|| {},
             &|| false,
         )

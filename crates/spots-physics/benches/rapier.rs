@@ -4,7 +4,10 @@
 //! three shipped dish racks; the baseline is the exhaustive run of the same rack), and the
 //! confirmation rollouts of the 15 poses a `dish_rack_medium` query confirms, each settled
 //! once (`confirmations/settled_once`, what `verify` does) against each confirmation
-//! simulated from the start (`confirmations/from_start`, the baseline; same results).
+//! simulated from the start (`confirmations/from_start`, the baseline; same results), and
+//! in lanes (`confirmations/in_lanes`, what `verify` does with `params.lanes`). `lanes/alone`
+//! against `lanes/in_lanes`: the whole `dish_rack_medium` query with `params.lanes` 1 (the
+//! baseline) and 8 (the default).
 //!
 //! `cargo bench -p spots-physics --bench rapier`
 
@@ -42,20 +45,26 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("rapier");
     g.sample_size(10);
     g.throughput(Throughput::Elements(placed as u64));
-    g.bench_function("rollouts_dish_rack_medium", |b| {
-        b.iter(|| {
-            rollout::run_all(
-                world.as_ref(),
-                &cands,
-                &placements,
-                &prepared.params,
-                &prepared.symmetry,
-                &|| {},
-                &|| false,
-            )
-            .expect("rollouts")
-        })
-    });
+    for (name, lanes) in [
+        ("rollouts_dish_rack_medium", 1),
+        ("rollouts_dish_rack_medium_lanes", 8),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                rollout::run_all(
+                    world.as_ref(),
+                    &cands,
+                    &placements,
+                    &prepared.params,
+                    &prepared.symmetry,
+                    lanes,
+                    &|| {},
+                    &|| false,
+                )
+                .expect("rollouts")
+            })
+        });
+    }
     g.throughput(Throughput::Elements(cands.len() as u64));
     g.bench_function("verify_dish_rack_medium", |b| {
         b.iter(|| {
@@ -110,12 +119,39 @@ fn bench(c: &mut Criterion) {
                 .collect::<Vec<bool>>()
         })
     });
+    let mut alone = p.clone();
+    alone.lanes = 1;
     g.bench_function("settled_once", |b| {
+        b.iter(|| {
+            rollout::confirmation_rollouts(world.as_ref(), &todo, &alone, &prepared.symmetry)
+                .expect("confirmations")
+        })
+    });
+    g.bench_function("in_lanes", |b| {
         b.iter(|| {
             rollout::confirmation_rollouts(world.as_ref(), &todo, p, &prepared.symmetry)
                 .expect("confirmations")
         })
     });
+    g.finish();
+
+    let mut g = c.benchmark_group("lanes");
+    g.sample_size(10);
+    for (name, lanes) in [("alone", 1), ("in_lanes", 8)] {
+        let mut src = src.clone();
+        src.scene.params.lanes = lanes;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                spots_core::verify(
+                    &src,
+                    &RapierBackend::default(),
+                    &VerifyOptions::default(),
+                    &|_| {},
+                )
+                .expect("verify")
+            })
+        });
+    }
     g.finish();
 
     let mut g = c.benchmark_group("search");

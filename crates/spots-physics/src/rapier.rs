@@ -42,7 +42,9 @@ use rapier3d::prelude::*;
 use spots_core::BackendError;
 use spots_core::geometry::{MassProps, parry_compound, to_ppose, to_pvec};
 use spots_core::math::{DQuat, DVec3, Pose};
-use spots_core::physics::{BodyState, PhysicsBackend, PhysicsWorld, SimSnapshot, TargetSim};
+use spots_core::physics::{
+    BodyState, LaneSim, PhysicsBackend, PhysicsWorld, SimSnapshot, TargetSim,
+};
 use spots_core::prepare::{Body, PreparedScene};
 
 /// Contact prediction distance of the rapier backend, metres (see the module docs): contacts
@@ -103,6 +105,16 @@ impl PhysicsBackend for RapierBackend {
         for b in &scene.loose {
             insert_dynamic(&mut bodies, &mut colliders, b, &b.pose);
         }
+        // Lanes need a world of the environment alone: loose objects would be shared.
+        let lanes = scene.loose.is_empty().then(|| {
+            let (target, collider) = dynamic_parts(&scene.target, &Pose::IDENTITY);
+            LaneTemplate {
+                bodies: bodies.clone(),
+                colliders: colliders.clone(),
+                target,
+                collider: collider.collision_groups(LANE_GROUPS).build(),
+            }
+        });
         let target = insert_dynamic(&mut bodies, &mut colliders, &scene.target, &Pose::IDENTITY);
         let mut params = IntegrationParameters {
             dt: dt as f32,
@@ -118,6 +130,7 @@ impl PhysicsBackend for RapierBackend {
             bodies,
             colliders,
             target,
+            lanes,
         }))
     }
 }
@@ -148,23 +161,39 @@ fn insert_dynamic(
     b: &Body,
     pose: &Pose,
 ) -> RigidBodyHandle {
-    let h = bodies.insert(
-        RigidBodyBuilder::dynamic()
-            .pose(to_ppose(pose))
-            .additional_mass_properties(mass_properties(&b.mass))
-            .can_sleep(false),
-    );
-    colliders.insert_with_parent(
-        ColliderBuilder::new(contact_shape(&parry_compound(&b.parts), false))
-            .density(0.0)
-            .friction(b.friction as f32)
-            .restitution(b.restitution as f32)
-            .friction_combine_rule(CoefficientCombineRule::Max)
-            .restitution_combine_rule(CoefficientCombineRule::Max),
-        h,
-        bodies,
-    );
+    let (body, collider) = dynamic_parts(b, pose);
+    let h = bodies.insert(body);
+    colliders.insert_with_parent(collider, h, bodies);
     h
+}
+
+/// A moving body at `pose` and its collider.
+fn dynamic_parts(b: &Body, pose: &Pose) -> (RigidBody, ColliderBuilder) {
+    let body = RigidBodyBuilder::dynamic()
+        .pose(to_ppose(pose))
+        .additional_mass_properties(mass_properties(&b.mass))
+        .can_sleep(false)
+        .build();
+    let collider = ColliderBuilder::new(contact_shape(&parry_compound(&b.parts), false))
+        .density(0.0)
+        .friction(b.friction as f32)
+        .restitution(b.restitution as f32)
+        .friction_combine_rule(CoefficientCombineRule::Max)
+        .restitution_combine_rule(CoefficientCombineRule::Max);
+    (body, collider)
+}
+
+/// Collision groups of a lane's target: it touches the environment (every group) and no
+/// other lane's target.
+const LANE_GROUPS: InteractionGroups =
+    InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+
+/// The environment alone, and the target to put in it once per lane ([`LaneSim`]).
+struct LaneTemplate {
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    target: RigidBody,
+    collider: Collider,
 }
 
 /// `shape` (a compound) with its contacts mended (see the module docs): on the fixed
@@ -399,6 +428,8 @@ struct RapierWorld {
     bodies: RigidBodySet,
     colliders: ColliderSet,
     target: RigidBodyHandle,
+    /// `None` when the scene has loose objects.
+    lanes: Option<LaneTemplate>,
 }
 
 impl PhysicsWorld for RapierWorld {
@@ -411,6 +442,18 @@ impl PhysicsWorld for RapierWorld {
             world: self,
             pipeline: PhysicsPipeline::new(),
             state: None,
+        }))
+    }
+
+    fn new_lanes(&self) -> Result<Option<Box<dyn LaneSim + '_>>, BackendError> {
+        Ok(self.lanes.as_ref().map(|template| {
+            Box::new(RapierLanes {
+                world: self,
+                template,
+                pipeline: PhysicsPipeline::new(),
+                state: None,
+                lanes: Vec::new(),
+            }) as Box<dyn LaneSim + '_>
         }))
     }
 }
@@ -437,6 +480,149 @@ struct SimState {
     ccd: CCDSolver,
 }
 
+impl SimState {
+    /// A fresh state of `bodies` and `colliders`.
+    fn new(bodies: RigidBodySet, colliders: ColliderSet) -> Self {
+        Self {
+            islands: IslandManager::new(),
+            broad_phase: DefaultBroadPhase::default(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+        }
+    }
+
+    /// Advances `n` timesteps.
+    fn step(&mut self, pipeline: &mut PhysicsPipeline, params: &IntegrationParameters, n: usize) {
+        let gravity = Vector::new(0.0, 0.0, -9.81);
+        for _ in 0..n {
+            pipeline.step(
+                gravity,
+                params,
+                &mut self.islands,
+                &mut self.broad_phase,
+                &mut self.narrow_phase,
+                &mut self.bodies,
+                &mut self.colliders,
+                &mut self.impulse_joints,
+                &mut self.multibody_joints,
+                &mut self.soft_bodies,
+                &mut self.ccd,
+                &(),
+                &(),
+            );
+        }
+    }
+
+    /// Adds a velocity change to body `h`.
+    fn kick(&mut self, h: RigidBodyHandle, dv: DVec3, dw: DVec3) {
+        if let Some(t) = self.bodies.get_mut(h) {
+            let v = t.linvel() + to_pvec(dv);
+            let w = t.angvel() + to_pvec(dw);
+            t.set_linvel(v, true);
+            t.set_angvel(w, true);
+        }
+    }
+}
+
+/// Body `h`'s state in `state`; NaN velocities (which end a rollout as diverged) when there
+/// is no such body.
+fn body_state(state: Option<&SimState>, h: Option<RigidBodyHandle>) -> BodyState {
+    let Some(t) = state.zip(h).and_then(|(s, h)| s.bodies.get(h)) else {
+        return BodyState {
+            pose: Pose::IDENTITY,
+            linvel: DVec3::NAN,
+            angvel: DVec3::NAN,
+        };
+    };
+    let p = t.position();
+    let q = p.rotation;
+    let v = |x: Vector| DVec3::new(f64::from(x.x), f64::from(x.y), f64::from(x.z));
+    BodyState {
+        pose: Pose::new(
+            v(p.translation),
+            DQuat::from_xyzw(
+                f64::from(q.x),
+                f64::from(q.y),
+                f64::from(q.z),
+                f64::from(q.w),
+            )
+            .normalize(),
+        ),
+        linvel: v(t.linvel()),
+        angvel: v(t.angvel()),
+    }
+}
+
+/// Several targets in one world of the environment ([`LaneSim`]).
+struct RapierLanes<'w> {
+    world: &'w RapierWorld,
+    template: &'w LaneTemplate,
+    pipeline: PhysicsPipeline,
+    state: Option<SimState>,
+    /// Each lane's target, until it is retired.
+    lanes: Vec<Option<RigidBodyHandle>>,
+}
+
+impl LaneSim for RapierLanes<'_> {
+    fn reset(&mut self, poses: &[Pose]) {
+        let t = self.template;
+        let mut bodies = t.bodies.clone();
+        let mut colliders = t.colliders.clone();
+        self.lanes = poses
+            .iter()
+            .map(|pose| {
+                let mut body = t.target.clone();
+                body.set_position(to_ppose(pose), true);
+                let h = bodies.insert(body);
+                colliders.insert_with_parent(t.collider.clone(), h, &mut bodies);
+                Some(h)
+            })
+            .collect();
+        self.pipeline = PhysicsPipeline::new();
+        self.state = Some(SimState::new(bodies, colliders));
+    }
+
+    fn step(&mut self, n: usize) -> Result<(), BackendError> {
+        let s = self
+            .state
+            .as_mut()
+            .ok_or_else(|| BackendError::new("rapier", "step before reset"))?;
+        s.step(&mut self.pipeline, &self.world.params, n);
+        Ok(())
+    }
+
+    fn kick(&mut self, lane: usize, dv: DVec3, dw: DVec3) {
+        if let (Some(s), Some(Some(h))) = (self.state.as_mut(), self.lanes.get(lane)) {
+            s.kick(*h, dv, dw);
+        }
+    }
+
+    fn target_state(&self, lane: usize) -> BodyState {
+        body_state(self.state.as_ref(), self.lanes.get(lane).copied().flatten())
+    }
+
+    fn retire(&mut self, lane: usize) {
+        if let (Some(s), Some(slot)) = (self.state.as_mut(), self.lanes.get_mut(lane))
+            && let Some(h) = slot.take()
+        {
+            s.bodies.remove(
+                h,
+                &mut s.islands,
+                &mut s.colliders,
+                &mut s.impulse_joints,
+                &mut s.multibody_joints,
+                &mut s.soft_bodies,
+                true,
+            );
+        }
+    }
+}
+
 struct RapierSim<'w> {
     world: &'w RapierWorld,
     pipeline: PhysicsPipeline,
@@ -451,17 +637,7 @@ impl TargetSim for RapierSim<'_> {
             t.set_position(to_ppose(pose), true);
         }
         self.pipeline = PhysicsPipeline::new();
-        self.state = Some(SimState {
-            islands: IslandManager::new(),
-            broad_phase: DefaultBroadPhase::default(),
-            narrow_phase: NarrowPhase::new(),
-            bodies,
-            colliders: self.world.colliders.clone(),
-            impulse_joints: ImpulseJointSet::new(),
-            multibody_joints: MultibodyJointSet::new(),
-            soft_bodies: SoftBodySet::new(),
-            ccd: CCDSolver::new(),
-        });
+        self.state = Some(SimState::new(bodies, self.world.colliders.clone()));
     }
 
     fn snapshot(&self) -> Option<SimSnapshot> {
@@ -493,67 +669,17 @@ impl TargetSim for RapierSim<'_> {
             .state
             .as_mut()
             .ok_or_else(|| BackendError::new("rapier", "step before reset"))?;
-        let gravity = Vector::new(0.0, 0.0, -9.81);
-        for _ in 0..n {
-            self.pipeline.step(
-                gravity,
-                &self.world.params,
-                &mut s.islands,
-                &mut s.broad_phase,
-                &mut s.narrow_phase,
-                &mut s.bodies,
-                &mut s.colliders,
-                &mut s.impulse_joints,
-                &mut s.multibody_joints,
-                &mut s.soft_bodies,
-                &mut s.ccd,
-                &(),
-                &(),
-            );
-        }
+        s.step(&mut self.pipeline, &self.world.params, n);
         Ok(())
     }
 
     fn kick(&mut self, dv: DVec3, dw: DVec3) {
-        let Some(s) = self.state.as_mut() else {
-            return;
-        };
-        if let Some(t) = s.bodies.get_mut(self.world.target) {
-            let v = t.linvel() + to_pvec(dv);
-            let w = t.angvel() + to_pvec(dw);
-            t.set_linvel(v, true);
-            t.set_angvel(w, true);
+        if let Some(s) = self.state.as_mut() {
+            s.kick(self.world.target, dv, dw);
         }
     }
 
     fn target_state(&self) -> BodyState {
-        let Some(t) = self
-            .state
-            .as_ref()
-            .and_then(|s| s.bodies.get(self.world.target))
-        else {
-            return BodyState {
-                pose: Pose::IDENTITY,
-                linvel: DVec3::NAN,
-                angvel: DVec3::NAN,
-            };
-        };
-        let p = t.position();
-        let q = p.rotation;
-        let v = |x: Vector| DVec3::new(f64::from(x.x), f64::from(x.y), f64::from(x.z));
-        BodyState {
-            pose: Pose::new(
-                v(p.translation),
-                DQuat::from_xyzw(
-                    f64::from(q.x),
-                    f64::from(q.y),
-                    f64::from(q.z),
-                    f64::from(q.w),
-                )
-                .normalize(),
-            ),
-            linvel: v(t.linvel()),
-            angvel: v(t.angvel()),
-        }
+        body_state(self.state.as_ref(), Some(self.world.target))
     }
 }

@@ -46,7 +46,10 @@ fn confirmations_match_rollouts_from_the_start(
         .collect();
 
     let query = Query::prepare(&src, backend, &opts).expect("prepares");
-    let p = query.params().clone();
+    // Lanes simulate each confirmation from the start (tests/lanes.rs); alone, a pose is
+    // settled once.
+    let mut p = query.params().clone();
+    p.lanes = 1;
     let world = backend.build_world(query.scene()).expect("world");
     let symmetry = &query.scene().symmetry;
     let shared = rollout::confirmation_rollouts(world.as_ref(), &todo, &p, symmetry)
