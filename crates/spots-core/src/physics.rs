@@ -150,9 +150,11 @@ pub trait PhysicsWorld: Send + Sync {
 /// Several rollouts of the target in one simulation, one *lane* each: a lane's target
 /// touches the scene and nothing of another lane, so the lanes are independent
 /// simulations that share the engine's work (rapier's solver fills its SIMD lanes with the
-/// contacts of several targets). A lane's results can differ from a [`TargetSim`]'s in the
-/// last digits (the solver orders the constraints of one target differently when others are
-/// present), never in anything else; the same lanes and the same calls give the same results.
+/// contacts of several targets). With other lanes present, the solver takes one target's
+/// contact constraints in another order, so a lane's trajectory can differ slightly from the
+/// same rollout on a [`TargetSim`] (about a millimetre after a kicked second on a dish rack),
+/// which can flip a pose that is on the edge of a limit; a lane alone must give exactly a
+/// [`TargetSim`]'s results. The same lanes and the same calls give the same results.
 pub trait LaneSim {
     /// Resets to the scene's initial state with one target at each of `poses` (lane `l` at
     /// `poses[l]`), at rest, time zero.
@@ -170,7 +172,9 @@ pub trait LaneSim {
     /// Lane `lane`'s target's current state.
     fn target_state(&self, lane: usize) -> BodyState;
 
-    /// Takes lane `lane`'s target out of the simulation: its rollout has ended.
+    /// Takes lane `lane`'s target out of the simulation: its rollout has ended. Afterwards
+    /// [`LaneSim::kick`] does nothing on that lane and [`LaneSim::target_state`] gives NaN
+    /// velocities.
     fn retire(&mut self, lane: usize);
 }
 

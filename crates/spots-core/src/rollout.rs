@@ -209,9 +209,11 @@ fn lane_groups<J>(jobs: &[J], lanes: usize) -> Vec<&[J]> {
 /// Simulates one rollout per `(start, kicks)` job as the lanes of `sim`, all at once, each
 /// with exactly [`run_one`]'s schedule; a lane leaves the simulation as soon as its rollout
 /// ends, and `done` is called then. The rollouts come back in the order of `jobs`.
+/// `cancelled` is asked before every sample's steps.
 ///
 /// # Errors
-/// A backend failure while stepping.
+/// A backend failure while stepping, or an error `"cancelled"` once `cancelled` says so.
+#[allow(clippy::too_many_arguments)]
 pub fn run_lanes(
     sim: &mut dyn LaneSim,
     jobs: &[(Pose, Vec<Kick>)],
@@ -219,6 +221,7 @@ pub fn run_lanes(
     p: &Params,
     symmetry: &Symmetry,
     done: &(dyn Fn() + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<Rollout>, BackendError> {
     let starts: Vec<Pose> = jobs.iter().map(|(start, _)| *start).collect();
     sim.reset(&starts);
@@ -230,6 +233,9 @@ pub fn run_lanes(
     let mut out: Vec<Option<Rollout>> = vec![None; jobs.len()];
     let mut live: Vec<usize> = (0..jobs.len()).collect();
     while !live.is_empty() {
+        if cancelled() {
+            return Err(BackendError::new("-", "cancelled"));
+        }
         for &l in &live {
             if let Some(run) = runs[l].as_mut() {
                 run.kick_due(&jobs[l].1, &mut |dv, dw| sim.kick(l, dv, dw));
@@ -451,8 +457,9 @@ pub fn confirmation_kicks(
 }
 
 /// Runs the `params.confirmations` confirmation rollouts of each `(index, start)`, fanned out
-/// with rayon; a candidate is confirmed when all of them are stable. Each pose is settled
-/// once (see [`confirmation_rollouts`]); only the verdicts are kept.
+/// with rayon; a candidate is confirmed when all of them are stable. They are simulated as
+/// [`confirmation_rollouts`] says (in lanes, or each pose settled once); only the verdicts
+/// are kept.
 ///
 /// # Errors
 /// The first backend failure.
@@ -493,7 +500,9 @@ pub fn confirmation_rollouts(
     confirmations(world, todo, p, symmetry, &|r| r)
 }
 
-/// Poses settled, and their copies held, at a time by [`confirmation_rollouts`].
+/// Poses confirmed at a time by [`confirmation_rollouts`]: without lanes, the poses settled
+/// and their copies held at once; with lanes, the poses whose confirmations are cut into
+/// lane groups together (a group never spans two such chunks).
 pub const CONFIRM_CHUNK: usize = 64;
 
 /// [`confirmation_rollouts`], keeping `keep` of each rollout.
@@ -534,7 +543,15 @@ fn confirmations<T: Clone + Send + Sync>(
                     || world.new_lanes(),
                     |sim, group| match sim {
                         Ok(Some(sim)) => {
-                            let rs = run_lanes(sim.as_mut(), group, &sched, p, symmetry, &|| {})?;
+                            let rs = run_lanes(
+                                sim.as_mut(),
+                                group,
+                                &sched,
+                                p,
+                                symmetry,
+                                &|| {},
+                                &|| false,
+                            )?;
                             Ok(rs.into_iter().map(keep).collect())
                         }
                         Ok(None) => Err(BackendError::new("-", "lanes went away")),
@@ -624,6 +641,7 @@ pub fn run_all(
     progress: &(dyn Fn() + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<Rollout>, BackendError> {
+    debug_assert_eq!(candidates.len(), placements.len());
     let sched = Schedule::new(world.timestep(), p);
     if lanes > 1 && world.new_lanes()?.is_some() {
         let not_placed = |placement: &Placement| match placement {
@@ -660,7 +678,15 @@ pub fn run_all(
                         .iter()
                         .map(|&(t, start)| (start, kicks(p.seed, candidates[t].index, p, &sched)))
                         .collect();
-                    run_lanes(sim.as_mut(), &lane_jobs, &sched, p, symmetry, progress)
+                    run_lanes(
+                        sim.as_mut(),
+                        &lane_jobs,
+                        &sched,
+                        p,
+                        symmetry,
+                        progress,
+                        cancelled,
+                    )
                 },
             )
             .collect::<Result<_, BackendError>>()?;

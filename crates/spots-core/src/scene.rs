@@ -581,9 +581,10 @@ pub struct Params {
     /// alone). It applies to the coarse-to-fine rounds and the confirmations, on a backend
     /// that can run lanes (rapier, on a scene without loose objects); `exhaustive` runs,
     /// shards and partials simulate each candidate alone, so that a shard's rollouts do not
-    /// depend on which candidates share its world. Lanes change a rollout only in the last
-    /// digits (the solver's order of one target's contacts), and they cost rapier about half
-    /// as much (`docs/scene-format.md`, "Lanes").
+    /// depend on which candidates share its world. Lanes change a trajectory slightly (the
+    /// solver's order of one target's contacts: about a millimetre on a dish rack, enough to
+    /// flip a pose on the edge of a limit), and a dish-rack query takes about two thirds of
+    /// the time (`docs/scene-format.md`, "Lanes").
     pub lanes: usize,
     /// Which candidates are simulated: coarse to fine (the default) or every one
     /// (`exhaustive`). The rule: `docs/scene-format.md`, "Coarse to fine".

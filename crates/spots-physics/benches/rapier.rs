@@ -65,28 +65,21 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    let verify = |src: &spots_core::SceneSource| {
+        spots_core::verify(
+            src,
+            &RapierBackend::default(),
+            &VerifyOptions::default(),
+            &|_| {},
+        )
+        .expect("verify")
+    };
     g.throughput(Throughput::Elements(cands.len() as u64));
-    g.bench_function("verify_dish_rack_medium", |b| {
-        b.iter(|| {
-            spots_core::verify(
-                &src,
-                &RapierBackend::default(),
-                &VerifyOptions::default(),
-                &|_| {},
-            )
-            .expect("verify")
-        })
-    });
+    g.bench_function("verify_dish_rack_medium", |b| b.iter(|| verify(&src)));
     g.finish();
 
     // The poses a default query confirms: its returned samples and modes.
-    let run = spots_core::verify(
-        &src,
-        &RapierBackend::default(),
-        &VerifyOptions::default(),
-        &|_| {},
-    )
-    .expect("verify");
+    let run = verify(&src);
     let todo: Vec<(usize, spots_core::math::Pose)> = run
         .result
         .candidates
@@ -140,17 +133,7 @@ fn bench(c: &mut Criterion) {
     for (name, lanes) in [("alone", 1), ("in_lanes", 8)] {
         let mut src = src.clone();
         src.scene.params.lanes = lanes;
-        g.bench_function(name, |b| {
-            b.iter(|| {
-                spots_core::verify(
-                    &src,
-                    &RapierBackend::default(),
-                    &VerifyOptions::default(),
-                    &|_| {},
-                )
-                .expect("verify")
-            })
-        });
+        g.bench_function(name, |b| b.iter(|| verify(&src)));
     }
     g.finish();
 

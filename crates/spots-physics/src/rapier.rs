@@ -518,6 +518,20 @@ impl SimState {
         }
     }
 
+    /// [`SimState::step`] on `state`, which a reset must have made.
+    fn step_some(
+        state: &mut Option<Self>,
+        pipeline: &mut PhysicsPipeline,
+        params: &IntegrationParameters,
+        n: usize,
+    ) -> Result<(), BackendError> {
+        let s = state
+            .as_mut()
+            .ok_or_else(|| BackendError::new("rapier", "step before reset"))?;
+        s.step(pipeline, params, n);
+        Ok(())
+    }
+
     /// Adds a velocity change to body `h`.
     fn kick(&mut self, h: RigidBodyHandle, dv: DVec3, dw: DVec3) {
         if let Some(t) = self.bodies.get_mut(h) {
@@ -588,12 +602,7 @@ impl LaneSim for RapierLanes<'_> {
     }
 
     fn step(&mut self, n: usize) -> Result<(), BackendError> {
-        let s = self
-            .state
-            .as_mut()
-            .ok_or_else(|| BackendError::new("rapier", "step before reset"))?;
-        s.step(&mut self.pipeline, &self.world.params, n);
-        Ok(())
+        SimState::step_some(&mut self.state, &mut self.pipeline, &self.world.params, n)
     }
 
     fn kick(&mut self, lane: usize, dv: DVec3, dw: DVec3) {
@@ -665,12 +674,7 @@ impl TargetSim for RapierSim<'_> {
     }
 
     fn step(&mut self, n: usize) -> Result<(), BackendError> {
-        let s = self
-            .state
-            .as_mut()
-            .ok_or_else(|| BackendError::new("rapier", "step before reset"))?;
-        s.step(&mut self.pipeline, &self.world.params, n);
-        Ok(())
+        SimState::step_some(&mut self.state, &mut self.pipeline, &self.world.params, n)
     }
 
     fn kick(&mut self, dv: DVec3, dw: DVec3) {

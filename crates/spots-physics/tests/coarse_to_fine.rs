@@ -85,10 +85,12 @@ fn a_dish_rack_needs_at_most_half_the_rollouts_and_returns_only_simulated_poses(
         assert!(!t.stable && t.start.is_none() && t.steps == 0);
         assert_eq!((t.density, t.weight), (0.0, 0.0));
     }
-    // Where both simulated a candidate, they agree: same seeds, same kicks.
+    // Where both simulated a candidate, they agree: same seeds, same kicks. (Coarse to fine
+    // runs in lanes, `exhaustive` alone: a trajectory can differ by a millimetre and a rollout
+    // end a sample earlier or later, not in its verdict here.)
     for (a, b) in fine.result.tested.iter().zip(&all.result.tested) {
         if a.end != EndReason::Skipped {
-            assert_eq!((a.stable, a.end, a.steps), (b.stable, b.end, b.steps));
+            assert_eq!((a.stable, a.end, a.start), (b.stable, b.end, b.start));
         }
     }
 }

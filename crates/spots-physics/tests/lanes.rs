@@ -78,6 +78,7 @@ fn in_lanes(
         p,
         &query.scene().symmetry,
         &|| {},
+        &|| false,
     )
     .expect("lanes run")
 }
@@ -164,6 +165,103 @@ fn lanes_give_the_verdicts_of_rollouts_alone() {
         let ends = |rs: &[Rollout]| rs.iter().map(|r| r.end).collect::<Vec<_>>();
         assert_eq!(ends(a), ends(b), "candidate {index}");
     }
+
+    // Over several chunks of poses (lane groups never span two), the verdicts keep their
+    // order and are the verdicts alone.
+    let many: Vec<(usize, Pose)> = todo
+        .iter()
+        .copied()
+        .cycle()
+        .take(2 * rollout::CONFIRM_CHUNK + 3)
+        .collect();
+    let verdicts = rollout::confirm_all(world.as_ref(), &many, p, &query.scene().symmetry)
+        .expect("confirmations run");
+    let want: Vec<bool> = single
+        .iter()
+        .map(|rs| rs.iter().all(|r| r.stable))
+        .cycle()
+        .take(many.len())
+        .collect();
+    assert_eq!(verdicts, want);
+}
+
+#[test]
+fn rollouts_in_lanes_come_back_in_their_candidates_places() {
+    // Every candidate of the rack, placed or not, through `run_all` with and without lanes.
+    let backend = spots_physics::RapierBackend::default();
+    let src = spots_core::load_scene(&root().join("assets/scenes/dish_rack_medium.json"))
+        .expect("scene loads");
+    let query = Query::prepare(&src, &backend, &VerifyOptions::default()).expect("prepares");
+    let scene = query.scene();
+    let cands = spots_core::candidates::generate(scene, &src.scene.candidates).expect("cands");
+    let placements: Vec<_> = cands
+        .iter()
+        .map(|c| spots_core::candidates::place(scene, c))
+        .collect();
+    let world = backend.build_world(scene).expect("world");
+    let p = query.params();
+    let run = |lanes: usize| {
+        let count = std::sync::atomic::AtomicUsize::new(0);
+        let bump = || {
+            count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let rs = rollout::run_all(
+            world.as_ref(),
+            &cands,
+            &placements,
+            p,
+            &scene.symmetry,
+            lanes,
+            &bump,
+            &|| false,
+        )
+        .expect("rollouts run");
+        (rs, count.into_inner())
+    };
+    let ((lanes, n_lanes), (alone, n_alone)) = (run(8), run(1));
+    assert_eq!((n_lanes, n_alone), (cands.len(), cands.len()), "progress");
+    assert_eq!(lanes.len(), cands.len());
+    let mut agree = 0;
+    for (i, (a, b)) in lanes.iter().zip(&alone).enumerate() {
+        assert_eq!(a.start, b.start, "candidate {i}");
+        if a.start.is_none() {
+            assert_eq!(a, b, "candidate {i}");
+        }
+        agree += usize::from(a.stable == b.stable && a.end == b.end);
+    }
+    let placed = alone.iter().filter(|r| r.start.is_some()).count();
+    assert!(placed > 300, "{placed} placed");
+    // Lanes change no more than a borderline verdict here and there.
+    assert!(
+        agree * 100 >= 99 * cands.len(),
+        "{agree} of {} agree",
+        cands.len()
+    );
+}
+
+#[test]
+fn lanes_stop_when_cancelled() {
+    let (world, query, poses) = rack();
+    let p = query.params();
+    let sched = Schedule::new(world.timestep(), p);
+    let jobs: Vec<(Pose, Vec<Kick>)> = poses
+        .iter()
+        .map(|(index, start, _)| (*start, rollout::kicks(p.seed, *index, p, &sched)))
+        .collect();
+    let mut sim = world.new_lanes().expect("lanes").expect("lanes");
+    let samples = std::sync::atomic::AtomicUsize::new(0);
+    let e = rollout::run_lanes(
+        sim.as_mut(),
+        &jobs,
+        &sched,
+        p,
+        &query.scene().symmetry,
+        &|| {},
+        &|| samples.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= 3,
+    )
+    .expect_err("cancelled");
+    assert!(e.to_string().contains("cancelled"), "{e}");
+    assert_eq!(samples.into_inner(), 4, "asked before every sample");
 }
 
 #[test]
