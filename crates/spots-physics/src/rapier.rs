@@ -478,6 +478,9 @@ struct SimState {
     multibody_joints: MultibodyJointSet,
     soft_bodies: SoftBodySet,
     ccd: CCDSolver,
+    /// Bodies whose state went non-finite. rapier puts such a body back at its last finite
+    /// pose, at rest, and disables it; SPOTS must see a diverged rollout, not a body at rest.
+    diverged: Vec<RigidBodyHandle>,
 }
 
 impl SimState {
@@ -493,6 +496,7 @@ impl SimState {
             multibody_joints: MultibodyJointSet::new(),
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
+            diverged: Vec::new(),
         }
     }
 
@@ -515,6 +519,15 @@ impl SimState {
                 &(),
                 &(),
             );
+            let q = pipeline.quarantine();
+            if !q.is_empty() {
+                let parents = q
+                    .colliders()
+                    .iter()
+                    .filter_map(|c| self.colliders.get(*c)?.parent());
+                self.diverged
+                    .extend(q.bodies().iter().copied().chain(parents));
+            }
         }
     }
 
@@ -544,9 +557,10 @@ impl SimState {
 }
 
 /// Body `h`'s state in `state`; NaN velocities (which end a rollout as diverged) when there
-/// is no such body.
+/// is no such body, or when its state went non-finite.
 fn body_state(state: Option<&SimState>, h: Option<RigidBodyHandle>) -> BodyState {
-    let Some(t) = state.zip(h).and_then(|(s, h)| s.bodies.get(h)) else {
+    let live = state.zip(h).filter(|(s, h)| !s.diverged.contains(h));
+    let Some(t) = live.and_then(|(s, h)| s.bodies.get(h)) else {
         return BodyState {
             pose: Pose::IDENTITY,
             linvel: DVec3::NAN,

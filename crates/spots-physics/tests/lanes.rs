@@ -354,3 +354,29 @@ fn mujoco_runs_each_rollout_alone() {
     let world = backend.build_world(query.scene()).expect("world");
     assert!(world.new_lanes().expect("no error").is_none());
 }
+
+#[test]
+fn a_target_whose_state_goes_non_finite_ends_diverged() {
+    // rapier puts a body whose state went non-finite back at its last finite pose, at rest,
+    // and disables it: read as it is, that rollout would end at rest, judged stable.
+    let (world, query, poses) = rack();
+    let p = query.params();
+    let sched = Schedule::new(world.timestep(), p);
+    let (index, start, stable) = poses[0];
+    assert!(stable);
+    let bad = vec![Kick {
+        at_sample: 0,
+        dv: spots_core::math::DVec3::NAN,
+        dw: spots_core::math::DVec3::ZERO,
+    }];
+    let alone_bad = alone(world.as_ref(), p, &query, &start, &bad);
+    assert_eq!(alone_bad.end, spots_core::stability::EndReason::Diverged);
+    assert!(!alone_bad.stable);
+    // In lanes, only that lane diverges.
+    let kicks = rollout::kicks(p.seed, index, p, &sched);
+    let want = alone(world.as_ref(), p, &query, &start, &kicks);
+    let got = in_lanes(world.as_ref(), p, &query, &[(start, bad), (start, kicks)]);
+    assert_eq!(got[0].end, spots_core::stability::EndReason::Diverged);
+    assert_eq!(got[1].end, want.end);
+    assert!(got[1].stable);
+}
