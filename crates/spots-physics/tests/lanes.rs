@@ -83,6 +83,14 @@ fn in_lanes(
     .expect("lanes run")
 }
 
+/// The first rollout's job (start, kicks) of each pose.
+fn first_rollouts(p: &Params, sched: &Schedule, poses: &[Placed]) -> Vec<(Pose, Vec<Kick>)> {
+    poses
+        .iter()
+        .map(|(index, start, _)| (*start, rollout::kicks(p.seed, *index, p, sched)))
+        .collect()
+}
+
 fn end_position(r: &Rollout) -> [f64; 3] {
     r.trajectory.last().expect("a trajectory").pose.position
 }
@@ -128,10 +136,7 @@ fn lanes_give_the_verdicts_of_rollouts_alone() {
     let (world, query, poses) = rack();
     let p = query.params();
     let sched = Schedule::new(world.timestep(), p);
-    let jobs: Vec<(Pose, Vec<Kick>)> = poses
-        .iter()
-        .map(|(index, start, _)| (*start, rollout::kicks(p.seed, *index, p, &sched)))
-        .collect();
+    let jobs = first_rollouts(p, &sched, &poses);
     let got = in_lanes(world.as_ref(), p, &query, &jobs);
     assert_eq!(got.len(), jobs.len());
     for ((index, start, stable), got) in poses.iter().zip(&got) {
@@ -244,10 +249,7 @@ fn lanes_stop_when_cancelled() {
     let (world, query, poses) = rack();
     let p = query.params();
     let sched = Schedule::new(world.timestep(), p);
-    let jobs: Vec<(Pose, Vec<Kick>)> = poses
-        .iter()
-        .map(|(index, start, _)| (*start, rollout::kicks(p.seed, *index, p, &sched)))
-        .collect();
+    let jobs = first_rollouts(p, &sched, &poses);
     let mut sim = world.new_lanes().expect("lanes").expect("lanes");
     let samples = std::sync::atomic::AtomicUsize::new(0);
     let e = rollout::run_lanes(
