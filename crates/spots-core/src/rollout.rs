@@ -261,6 +261,38 @@ pub fn run_lanes(
     Ok(out.into_iter().flatten().collect())
 }
 
+/// Simulates `jobs` in [`lane_groups`] of at most `lanes`, fanned out with rayon, one
+/// [`LaneSim`] per worker ([`run_lanes`]); the rollouts come back in the order of `jobs`.
+///
+/// # Errors
+/// The first backend failure, or `"cancelled"`.
+#[allow(clippy::too_many_arguments)]
+fn run_in_lanes(
+    world: &dyn PhysicsWorld,
+    jobs: &[(Pose, Vec<Kick>)],
+    lanes: usize,
+    sched: &Schedule,
+    p: &Params,
+    symmetry: &Symmetry,
+    done: &(dyn Fn() + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<Rollout>, BackendError> {
+    let groups: Vec<Vec<Rollout>> = lane_groups(jobs, lanes)
+        .into_par_iter()
+        .map_init(
+            || world.new_lanes(),
+            |sim, group| match sim {
+                Ok(Some(sim)) => {
+                    run_lanes(sim.as_mut(), group, sched, p, symmetry, done, cancelled)
+                }
+                Ok(None) => Err(BackendError::new("-", "the world stopped offering lanes")),
+                Err(e) => Err(e.clone()),
+            },
+        )
+        .collect::<Result<_, BackendError>>()?;
+    Ok(groups.into_iter().flatten().collect())
+}
+
 /// A rollout in progress: everything the schedule carries from one sample to the next. The
 /// settling phase does not depend on the kicks, so a rollout settled once can be copied and
 /// carried on with different kicks ([`confirm_all`]).
@@ -485,9 +517,10 @@ pub fn confirm_all(
 /// simulated once per pose and its confirmations carry on from a copy of the settled state
 /// ([`TargetSim::snapshot`]), with results identical to simulating each from the start (a
 /// pose that fails while settling fails every confirmation the same way); a backend that
-/// cannot copy its state simulates each confirmation from the start. Fanned out with rayon, first over poses, then over
-/// their confirmations, [`CONFIRM_CHUNK`] poses at a time, so that at most that many copies
-/// are held at once. Every trajectory is kept: [`confirm_all`] keeps only the verdicts.
+/// cannot copy its state simulates each confirmation from the start. Fanned out with rayon
+/// (without lanes, first over poses, then over their confirmations), [`CONFIRM_CHUNK`] poses
+/// at a time, so that at most that many settled copies are held at once. Every trajectory is
+/// kept: [`confirm_all`] keeps only the verdicts.
 ///
 /// # Errors
 /// The first backend failure.
@@ -537,29 +570,9 @@ fn confirmations<T: Clone + Send + Sync>(
                     (0..n).map(|j| (*start, confirmation_kicks(p.seed, *index, j, p, &sched)))
                 })
                 .collect();
-            let done: Vec<Vec<T>> = lane_groups(&jobs, p.lanes)
-                .into_par_iter()
-                .map_init(
-                    || world.new_lanes(),
-                    |sim, group| match sim {
-                        Ok(Some(sim)) => {
-                            let rs = run_lanes(
-                                sim.as_mut(),
-                                group,
-                                &sched,
-                                p,
-                                symmetry,
-                                &|| {},
-                                &|| false,
-                            )?;
-                            Ok(rs.into_iter().map(keep).collect())
-                        }
-                        Ok(None) => Err(BackendError::new("-", "lanes went away")),
-                        Err(e) => Err(e.clone()),
-                    },
-                )
-                .collect::<Result<_, BackendError>>()?;
-            let mut done = done.into_iter().flatten();
+            let never = || false;
+            let done = run_in_lanes(world, &jobs, p.lanes, &sched, p, symmetry, &|| {}, &never)?;
+            let mut done = done.into_iter().map(keep);
             for _ in chunk {
                 out.push(done.by_ref().take(n).collect());
             }
@@ -653,45 +666,22 @@ pub fn run_all(
         for _ in out.iter().flatten() {
             progress();
         }
-        let jobs: Vec<(usize, Pose)> = placements
+        // The placed candidates' slots, and their jobs in candidate order.
+        let (slots, jobs): (Vec<usize>, Vec<(Pose, Vec<Kick>)>) = placements
             .iter()
             .enumerate()
             .filter_map(|(t, placement)| match placement {
-                Placement::Placed(start) => Some((t, *start)),
+                Placement::Placed(start) => {
+                    Some((t, (*start, kicks(p.seed, candidates[t].index, p, &sched))))
+                }
                 _ => None,
             })
-            .collect();
-        let groups: Vec<Vec<Rollout>> = lane_groups(&jobs, lanes)
-            .into_par_iter()
-            .map_init(
-                || world.new_lanes(),
-                |sim, group| {
-                    if cancelled() {
-                        return Err(BackendError::new("-", "cancelled"));
-                    }
-                    let sim = match sim {
-                        Ok(Some(sim)) => sim,
-                        Ok(None) => return Err(BackendError::new("-", "lanes went away")),
-                        Err(e) => return Err(e.clone()),
-                    };
-                    let lane_jobs: Vec<(Pose, Vec<Kick>)> = group
-                        .iter()
-                        .map(|&(t, start)| (start, kicks(p.seed, candidates[t].index, p, &sched)))
-                        .collect();
-                    run_lanes(
-                        sim.as_mut(),
-                        &lane_jobs,
-                        &sched,
-                        p,
-                        symmetry,
-                        progress,
-                        cancelled,
-                    )
-                },
-            )
-            .collect::<Result<_, BackendError>>()?;
-        for ((t, _), r) in jobs.iter().zip(groups.into_iter().flatten()) {
-            out[*t] = Some(r);
+            .unzip();
+        let rs = run_in_lanes(
+            world, &jobs, lanes, &sched, p, symmetry, progress, cancelled,
+        )?;
+        for (t, r) in slots.into_iter().zip(rs) {
+            out[t] = Some(r);
         }
         return Ok(out.into_iter().flatten().collect());
     }

@@ -12,26 +12,31 @@
 use std::path::Path;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use spots_core::candidates::{self, Placement};
+use spots_core::candidates::{self, Candidate, Placement};
 use spots_core::physics::PhysicsBackend;
 use spots_core::pipeline::VerifyOptions;
 use spots_core::prepare::PreparedScene;
 use spots_core::rollout;
 use spots_physics::{MujocoBackend, RapierBackend};
 
-fn scene() -> spots_core::SceneSource {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/dish_rack_medium.json");
-    spots_core::load_scene(&p).expect("scene")
+fn scene_path() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/dish_rack_medium.json")
 }
 
-fn bench(c: &mut Criterion) {
-    let src = scene();
-    let prepared = PreparedScene::new(&src).expect("prepare");
+/// The scene prepared, its candidates and where each is placed.
+fn setup(src: &spots_core::SceneSource) -> (PreparedScene, Vec<Candidate>, Vec<Placement>) {
+    let prepared = PreparedScene::new(src).expect("prepare");
     let cands = candidates::generate(&prepared, &src.scene.candidates).expect("candidates");
-    let placements: Vec<Placement> = cands
+    let placements = cands
         .iter()
         .map(|c| candidates::place(&prepared, c))
         .collect();
+    (prepared, cands, placements)
+}
+
+fn bench(c: &mut Criterion) {
+    let src = spots_core::load_scene(&scene_path()).expect("scene");
+    let (prepared, cands, placements) = setup(&src);
     let placed = placements
         .iter()
         .filter(|p| matches!(p, Placement::Placed(_)))
@@ -88,9 +93,8 @@ fn bench(c: &mut Criterion) {
 /// box's corners) and the plate a compound of 32 hull wedges (0.12 m radius, 12 mm thick at
 /// the centre, 3 mm at the rim), written into `dir`.
 fn mesh_heavy_scene(dir: &Path) -> std::path::PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/dish_rack_medium.json");
     let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(p).expect("scene")).expect("json");
+        serde_json::from_str(&std::fs::read_to_string(scene_path()).expect("scene")).expect("json");
     let hull = |vertices: Vec<[f64; 3]>, faces: Vec<[usize; 3]>| serde_json::json!({"type": "mesh", "vertices": vertices, "faces": faces});
     let cube_faces = vec![
         [0, 2, 1],
@@ -160,14 +164,9 @@ fn mesh_heavy_scene(dir: &Path) -> std::path::PathBuf {
 fn mesh_heavy(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("tempdir");
     let src = spots_core::load_scene(&mesh_heavy_scene(dir.path())).expect("mesh-heavy scene");
-    let prepared = PreparedScene::new(&src).expect("prepare");
+    let (prepared, cands, mut placements) = setup(&src);
     assert_eq!(prepared.target.parts.len(), 32, "a plate of 32 hulls");
-    let cands = candidates::generate(&prepared, &src.scene.candidates).expect("candidates");
     // The first 64 placed candidates.
-    let mut placements: Vec<Placement> = cands
-        .iter()
-        .map(|c| candidates::place(&prepared, c))
-        .collect();
     let mut kept = 0;
     for p in &mut placements {
         if matches!(p, Placement::Placed(_)) {
