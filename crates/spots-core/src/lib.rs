@@ -16,6 +16,7 @@
 //! order; not ROS's `[x, y, z, w]`). No global state, no printing, no file writes
 //! unless asked ([`output::write_atomic`]).
 
+mod bounded;
 pub mod candidates;
 pub mod caught;
 pub mod confine;

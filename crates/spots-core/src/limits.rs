@@ -78,6 +78,23 @@ pub const MAX_OBSTACLES: usize = 1_000;
 pub const OBSTACLE_VOXEL_RANGE: (f64, f64) = (1.0e-3, 1.0);
 /// Most worker threads; more are capped to this, with a warning.
 pub const MAX_THREADS: usize = 256;
+/// Most `regions` of one object.
+pub const MAX_REGIONS: usize = 1_000;
+/// Most `attributes` of one object, region or target.
+pub const MAX_ATTRIBUTES: usize = 256;
+/// Longest name, in characters: of an object, region, target, orientation, MJCF body or
+/// keyframe, URDF joint, `candidates.on` entry, and attribute name.
+pub const MAX_NAME_CHARS: usize = 256;
+/// Longest `label` of an object, region or target, in characters (a detector's label is a
+/// few words).
+pub const MAX_LABEL_CHARS: usize = 256;
+/// Longest attribute value, in characters (a colour, a genre, a short description).
+pub const MAX_ATTRIBUTE_CHARS: usize = 1_024;
+/// Longest `instruction`, in characters (the operator station's own limit on it).
+pub const MAX_INSTRUCTION_CHARS: usize = 2_000;
+/// Longest file or folder path (`file`, `mjcf.file`, `package_dirs`), in characters: Linux's
+/// `PATH_MAX`.
+pub const MAX_PATH_CHARS: usize = 4_096;
 
 /// The worker-thread count to use for a request: `None` or 0 mean all cores; more than
 /// [`MAX_THREADS`] is capped, and the second value is the warning to show.
@@ -141,6 +158,29 @@ pub fn num(v: f64) -> String {
     } else {
         format!("{v}")
     }
+}
+
+/// Checks that `text` has at most `max` characters, naming `field` and the limit `name`.
+///
+/// # Errors
+/// `text` longer than `max` characters (the message quotes only its start and end).
+pub fn chars(text: &str, max: usize, field: &str, name: &str) -> Result<(), SceneError> {
+    // Bytes bound characters from above: most strings need no count.
+    if text.len() <= max {
+        return Ok(());
+    }
+    let n = text.chars().count();
+    if n > max {
+        return Err(SceneError::new(
+            field,
+            format!(
+                "{} characters; the limit is {max} ({name}): {:?}",
+                n,
+                crate::error::truncate(text, 40)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Checks a count against its limit, naming `field` and saying how it was counted.

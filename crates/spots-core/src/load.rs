@@ -102,15 +102,24 @@ fn parse_strict<T: serde::de::DeserializeOwned>(
             ),
         ));
     }
-    crate::json::strict_check(text, formats).map_err(|e| {
-        let field = if e.field == "." {
-            "(root)".to_owned()
-        } else {
-            e.field
-        };
-        SceneError::new(field, e.message).at(Some((e.line, e.column)))
-    })?;
-    deserialize_named(text)
+    let strict = || {
+        crate::json::strict_check(text, formats).map_err(|e| {
+            let field = if e.field == "." {
+                "(root)".to_owned()
+            } else {
+                e.field
+            };
+            SceneError::new(field, e.message).at(Some((e.line, e.column)))
+        })
+    };
+    // The typed parse first: it stops at a list past its limit (`crate::bounded`), where
+    // the strict scan would read the whole text. Otherwise the strict scan's problem comes
+    // first, as if it had run first.
+    match deserialize_named(text) {
+        Err(e) if e.message.contains(crate::bounded::LIMIT_MARK) => Err(e),
+        Err(e) => strict().and(Err(e)),
+        Ok(v) => strict().map(|()| v),
+    }
 }
 
 /// A scene built in code, validated; relative paths resolve against `base_dir`.
@@ -152,6 +161,12 @@ pub fn validate(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
             ),
         ));
     }
+    limits::chars(
+        &scene.instruction,
+        limits::MAX_INSTRUCTION_CHARS,
+        "instruction",
+        "MAX_INSTRUCTION_CHARS",
+    )?;
     let mut names = BTreeSet::new();
     for (i, obj) in scene.objects.iter().enumerate() {
         let f = format!("objects[{i}]");
@@ -164,9 +179,20 @@ pub fn validate(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
         }
     }
     for (i, obj) in scene.objects.iter().enumerate() {
+        if obj.regions.len() > limits::MAX_REGIONS {
+            return Err(SceneError::new(
+                format!("objects[{i}].regions"),
+                format!(
+                    "{} regions; the limit is {} (MAX_REGIONS)",
+                    obj.regions.len(),
+                    limits::MAX_REGIONS
+                ),
+            ));
+        }
         for (k, r) in obj.regions.iter().enumerate() {
             let f = format!("objects[{i}].regions[{k}]");
             name(&r.name, &format!("{f}.name"))?;
+            label(&r.label, &format!("{f}.label"))?;
             if !names.insert(r.name.as_str()) {
                 return Err(SceneError::new(
                     format!("{f}.name"),
@@ -191,6 +217,7 @@ pub fn validate(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
 
 fn validate_object(obj: &Object, f: &str, base_dir: &Path) -> Result<(), SceneError> {
     name(&obj.name, &format!("{f}.name"))?;
+    label(&obj.label, &format!("{f}.label"))?;
     validate_pose(&obj.pose, &format!("{f}.pose"))?;
     attribute_names(&obj.attributes, &format!("{f}.attributes"))?;
     validate_geometry(&obj.geometry, &format!("{f}.geometry"), base_dir)?;
@@ -207,6 +234,9 @@ fn validate_mjcf(scene: &Scene, base_dir: &Path) -> Result<(), SceneError> {
                 "mjcf.keyframe",
                 "must not be empty (omit it for the initial configuration)",
             ));
+        }
+        if let Some(k) = &m.keyframe {
+            name_chars(k, "mjcf.keyframe")?;
         }
         if !scene.objects.is_empty() {
             return Err(SceneError::new(
@@ -244,6 +274,7 @@ fn validate_target(t: &Target, base_dir: &Path) -> Result<(), SceneError> {
     }
     validate_physical(t.mass, t.density, t.friction, t.restitution, "target")?;
     name(&t.name, "target.name")?;
+    label(&t.label, "target.label")?;
     attribute_names(&t.attributes, "target.attributes")?;
     match &t.orientations {
         Orientations::List(list) => {
@@ -254,7 +285,11 @@ fn validate_target(t: &Target, base_dir: &Path) -> Result<(), SceneError> {
                 ));
             }
             for (i, o) in list.iter().enumerate() {
-                validate_orientation(o, &format!("target.orientations[{i}]"))?;
+                let f = format!("target.orientations[{i}]");
+                validate_orientation(o, &f)?;
+                if let Some(n) = &o.name {
+                    name_chars(n, &format!("{f}.name"))?;
+                }
             }
             if t.stable.is_some() {
                 return Err(SceneError::new(
@@ -489,6 +524,12 @@ pub(crate) fn validate_geometry(g: &Geometry, f: &str, base_dir: &Path) -> Resul
             joint_positions,
         } => {
             existing_file(base_dir, file, &format!("{f}.file"), &["urdf"])?;
+            for (i, d) in package_dirs.iter().enumerate() {
+                path_chars(d, &format!("{f}.package_dirs[{i}]"))?;
+            }
+            for n in joint_positions.keys() {
+                name_chars(n, &format!("{f}.joint_positions"))?;
+            }
             if package_dirs.len() > limits::MAX_PACKAGE_DIRS {
                 return Err(SceneError::new(
                     format!("{f}.package_dirs"),
@@ -604,6 +645,7 @@ fn inline_mesh(
 }
 
 fn existing_file(base: &Path, file: &Path, f: &str, exts: &[&str]) -> Result<(), SceneError> {
+    path_chars(file, f)?;
     let ext = file
         .extension()
         .and_then(|e| e.to_str())
@@ -678,6 +720,9 @@ fn validate_candidates(c: &CandidateSpec, scene: &Scene) -> Result<(), SceneErro
             ));
         }
         // MJCF bodies are only known once the file is compiled (checked when the scene is prepared).
+        for (i, n) in on.iter().enumerate() {
+            name_chars(n, &format!("candidates.on[{i}]"))?;
+        }
         for (i, name) in on.iter().enumerate().filter(|_| scene.mjcf.is_none()) {
             if !scene.objects.iter().any(|o| &o.name == name) {
                 return Err(SceneError::new(
@@ -907,34 +952,72 @@ fn validate_params(p: &Params) -> Result<(), SceneError> {
     Ok(())
 }
 
-/// A name: not empty, no control characters (a NUL cannot go into an MJCF file), at most
-/// 256 characters.
+/// A name: not empty, at most [`limits::MAX_NAME_CHARS`] characters, no control characters
+/// (a NUL cannot go into an MJCF file).
 fn name(n: &str, f: &str) -> Result<(), SceneError> {
     if n.trim().is_empty() {
         return Err(SceneError::new(f, "must not be empty"));
     }
+    limits::chars(n, limits::MAX_NAME_CHARS, f, "MAX_NAME_CHARS")?;
     if let Some(c) = n.chars().find(|c| c.is_control()) {
         return Err(SceneError::new(
             f,
             format!("{n:?} holds the control character {c:?}; names must be printable"),
         ));
     }
-    if n.chars().count() > 256 {
-        return Err(SceneError::new(
-            f,
-            format!("{n:?} is longer than 256 characters"),
-        ));
-    }
     Ok(())
 }
 
-/// Attribute names must not be empty (the reasoner reads them as `name: value`).
+/// A name's length alone: at most [`limits::MAX_NAME_CHARS`] characters.
+fn name_chars(n: &str, f: &str) -> Result<(), SceneError> {
+    limits::chars(n, limits::MAX_NAME_CHARS, f, "MAX_NAME_CHARS")
+}
+
+/// A label: at most [`limits::MAX_LABEL_CHARS`] characters.
+fn label(l: &str, f: &str) -> Result<(), SceneError> {
+    limits::chars(l, limits::MAX_LABEL_CHARS, f, "MAX_LABEL_CHARS")
+}
+
+/// A path: at most [`limits::MAX_PATH_CHARS`] characters.
+fn path_chars(p: &Path, f: &str) -> Result<(), SceneError> {
+    limits::chars(
+        &p.to_string_lossy(),
+        limits::MAX_PATH_CHARS,
+        f,
+        "MAX_PATH_CHARS",
+    )
+}
+
+/// Attributes: at most [`limits::MAX_ATTRIBUTES`] (also counted while parsing), names not
+/// empty (the reasoner reads them as `name: value`) and at most [`limits::MAX_NAME_CHARS`]
+/// characters, values at most [`limits::MAX_ATTRIBUTE_CHARS`].
 fn attribute_names(
     attrs: &std::collections::BTreeMap<String, String>,
     f: &str,
 ) -> Result<(), SceneError> {
+    if attrs.len() > limits::MAX_ATTRIBUTES {
+        return Err(SceneError::new(
+            f,
+            format!(
+                "{} attributes; the limit is {} (MAX_ATTRIBUTES)",
+                attrs.len(),
+                limits::MAX_ATTRIBUTES
+            ),
+        ));
+    }
     if attrs.keys().any(|k| k.trim().is_empty()) {
         return Err(SceneError::new(f, "an attribute name is empty"));
+    }
+    for (k, v) in attrs {
+        // The key goes in the path as the strict scan writes it (cut, for a long one).
+        let at = format!("{f}.{}", crate::error::truncate(k, 100));
+        limits::chars(
+            k,
+            limits::MAX_NAME_CHARS,
+            &at,
+            "MAX_NAME_CHARS (an attribute name)",
+        )?;
+        limits::chars(v, limits::MAX_ATTRIBUTE_CHARS, &at, "MAX_ATTRIBUTE_CHARS")?;
     }
     Ok(())
 }

@@ -22,7 +22,10 @@ pub struct Scene {
     #[serde(default = "default_version")]
     pub version: u32,
     /// The environment: fixed furniture and loose objects (empty when `mjcf` names it).
-    #[serde(default)]
+    #[serde(
+        default,
+        deserialize_with = "crate::bounded::seq::<_, _, crate::bounded::Objects>"
+    )]
     pub objects: Vec<Object>,
     /// An existing MJCF world as the environment, instead of `objects` (needs the MuJoCo
     /// backend). The target may then be one of its bodies (`"geometry": {"type": "mjcf_body"}`).
@@ -110,7 +113,9 @@ pub struct OrientationSpec {
 
 /// Collision geometry. Cylinders and capsules are along their local z axis (as in MuJoCo
 /// and URDF). Sizes are full extents or radii in metres.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+// Deserialized by hand (`crate::bounded`): serde's internally tagged enums read the whole
+// value into a buffer first, so a mesh's `vertices` could not be counted while parsing.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Geometry {
     /// An axis-aligned box (in its own frame), centred on the origin.
@@ -189,7 +194,7 @@ pub enum Geometry {
     },
 }
 
-fn unit_scale() -> [f64; 3] {
+pub(crate) fn unit_scale() -> [f64; 3] {
     [1.0, 1.0, 1.0]
 }
 
@@ -252,7 +257,10 @@ pub struct Object {
     #[serde(default)]
     pub label: String,
     /// Free-form attributes such as colour, shape, genre or category.
-    #[serde(default)]
+    #[serde(
+        default,
+        deserialize_with = "crate::bounded::map::<_, _, crate::bounded::Attributes>"
+    )]
     pub attributes: BTreeMap<String, String>,
     /// Pose of the object's frame in the world.
     #[serde(default)]
@@ -266,7 +274,11 @@ pub struct Object {
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub receptacle: bool,
     /// Named box regions of this object that are receptacles of their own (e.g. a shelf's tiers).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "crate::bounded::seq::<_, _, crate::bounded::Regions>"
+    )]
     pub regions: Vec<RegionSpec>,
     /// Total mass in kg. Exclusive with `density`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -301,7 +313,10 @@ pub struct RegionSpec {
     #[serde(default)]
     pub label: String,
     /// Free-form attributes.
-    #[serde(default)]
+    #[serde(
+        default,
+        deserialize_with = "crate::bounded::map::<_, _, crate::bounded::Attributes>"
+    )]
     pub attributes: BTreeMap<String, String>,
     /// Pose of the box centre in the object's frame.
     #[serde(default)]
@@ -322,7 +337,10 @@ pub struct Target {
     #[serde(default)]
     pub label: String,
     /// Free-form attributes such as colour, shape, genre or category.
-    #[serde(default)]
+    #[serde(
+        default,
+        deserialize_with = "crate::bounded::map::<_, _, crate::bounded::Attributes>"
+    )]
     pub attributes: BTreeMap<String, String>,
     /// Collision geometry, in the target's own frame.
     pub geometry: Geometry,
@@ -393,8 +411,10 @@ impl<'de> Deserialize<'de> for Orientations {
                 self,
                 a: A,
             ) -> Result<Orientations, A::Error> {
-                Vec::<OrientationSpec>::deserialize(serde::de::value::SeqAccessDeserializer::new(a))
-                    .map(Orientations::List)
+                crate::bounded::Bounded::<OrientationSpec, crate::bounded::OrientationList>::deserialize(
+                    serde::de::value::SeqAccessDeserializer::new(a),
+                )
+                .map(|b| Orientations::List(b.0))
             }
         }
         d.deserialize_any(V)
@@ -489,20 +509,32 @@ fn default_target_name() -> String {
 #[serde(deny_unknown_fields)]
 pub struct CandidateSpec {
     /// Explicit points `[x, y, z]` in metres.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::opt_seq::<_, _, crate::bounded::Points>"
+    )]
     pub points: Option<Vec<[f64; 3]>>,
     /// A regular grid over a box region.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grid: Option<GridSpec>,
     /// Sample the upward-facing surfaces of these objects by downward ray casts.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::opt_seq::<_, _, crate::bounded::OnObjects>"
+    )]
     pub on: Option<Vec<String>>,
     /// Grid spacing in metres for `on` (default 0.02).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spacing: Option<f64>,
     /// Extra yaw rotations about world z, in degrees, applied to every orientation
     /// (default `[0]`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::opt_seq::<_, _, crate::bounded::Yaws>"
+    )]
     pub yaw_deg: Option<Vec<f64>>,
 }
 

@@ -78,4 +78,11 @@ fn the_limits_table_matches_the_code() {
     has("MAX_PACKAGE_DIRS", &[n(l::MAX_PACKAGE_DIRS)]);
     has("MAX_JOINT_POSITIONS", &[n(l::MAX_JOINT_POSITIONS)]);
     has("MAX_JOINT_VALUE", &[e(l::MAX_JOINT_VALUE)]);
+    has("MAX_REGIONS", &[n(l::MAX_REGIONS)]);
+    has("MAX_ATTRIBUTES", &[n(l::MAX_ATTRIBUTES)]);
+    has("MAX_NAME_CHARS", &[n(l::MAX_NAME_CHARS)]);
+    has("MAX_LABEL_CHARS", &[n(l::MAX_LABEL_CHARS)]);
+    has("MAX_ATTRIBUTE_CHARS", &[n(l::MAX_ATTRIBUTE_CHARS)]);
+    has("MAX_INSTRUCTION_CHARS", &[n(l::MAX_INSTRUCTION_CHARS)]);
+    has("MAX_PATH_CHARS", &[n(l::MAX_PATH_CHARS)]);
 }

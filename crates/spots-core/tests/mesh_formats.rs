@@ -471,10 +471,10 @@ fn inline_meshes_load_and_bad_ones_name_their_field() {
     ));
     assert_eq!(f, "target.geometry.faces");
 
-    // A negative index is refused by the typed parse (serde names the tagged geometry).
+    // A negative index is refused by the typed parse, naming the index itself.
     let (f, m) = target_error(
         r#"{"type": "mesh", "vertices": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], "faces": [[0,1,-2]]}"#,
     );
-    assert_eq!(f, "target.geometry");
+    assert_eq!(f, "target.geometry.faces[0][2]");
     assert!(m.contains("-2"), "{m}");
 }
