@@ -14,9 +14,17 @@ pub struct ServeArgs {
     #[arg(long, default_value = "127.0.0.1:8088")]
     pub addr: SocketAddr,
     /// Bearer token every /v1 request must carry (default: the SPOTS_TOKEN environment
-    /// variable; none on loopback).
-    #[arg(long)]
+    /// variable; none on loopback). Visible to `ps`: prefer --token-file or SPOTS_TOKEN.
+    #[arg(long, conflicts_with = "token_file")]
     pub token: Option<String>,
+    /// Read the bearer token from this file (its first line, surrounding whitespace
+    /// trimmed), which keeps it out of the process list.
+    #[arg(long, value_name = "PATH")]
+    pub token_file: Option<PathBuf>,
+    /// A host name the server answers besides its bound address and localhost (repeatable):
+    /// the name a reverse proxy or DNS gives it. Any other Host header gets 421.
+    #[arg(long = "allowed-host", value_name = "NAME")]
+    pub allowed_hosts: Vec<String>,
     /// The only directory whose files (meshes, URDF, MJCF) submitted scenes may name;
     /// without it, submitted scenes may name no files (inline meshes only).
     #[arg(long)]
@@ -52,13 +60,17 @@ pub struct ServeArgs {
 /// # Errors
 /// A bad flag (exit 2), or an address that cannot be bound (exit 1).
 pub fn run(a: &ServeArgs) -> Result<(), CliError> {
-    let token = a
-        .token
-        .clone()
-        .or_else(|| std::env::var("SPOTS_TOKEN").ok().filter(|t| !t.is_empty()));
+    let token = match &a.token_file {
+        Some(path) => Some(read_token(path)?),
+        None => a
+            .token
+            .clone()
+            .or_else(|| std::env::var("SPOTS_TOKEN").ok().filter(|t| !t.is_empty())),
+    };
     let config = spots_serve::Config {
         addr: a.addr,
         token,
+        allowed_hosts: a.allowed_hosts.clone(),
         assets: a.assets.clone(),
         max_body: a.max_body,
         workers: a.workers,
@@ -68,6 +80,7 @@ pub fn run(a: &ServeArgs) -> Result<(), CliError> {
         record: a.record.clone(),
         foxglove: a.foxglove,
         llm: a.llm.options()?,
+        ..spots_serve::Config::default()
     };
     config
         .check()
@@ -102,6 +115,25 @@ pub fn run(a: &ServeArgs) -> Result<(), CliError> {
             .await
             .map_err(|e| CliError::runtime(anyhow::anyhow!("{e}")))
     })
+}
+
+/// The token in `path`: its first line, trimmed; a missing, unreadable, large or empty
+/// file is bad input.
+fn read_token(path: &std::path::Path) -> Result<String, CliError> {
+    let bad = |m: String| CliError::input(anyhow::anyhow!("--token-file {}: {m}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
+    if meta.len() > 4096 {
+        return Err(bad(format!(
+            "{} bytes; a token file holds one token of at most 512 characters",
+            meta.len()
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    let token = text.lines().next().unwrap_or_default().trim();
+    if token.is_empty() {
+        return Err(bad("is empty: its first line must be the token".to_owned()));
+    }
+    Ok(token.to_owned())
 }
 
 /// Completes on Ctrl-C or SIGTERM.

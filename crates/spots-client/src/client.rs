@@ -6,7 +6,7 @@ use reqwest::StatusCode;
 
 use crate::types::{
     Choice, ChoiceRequest, Created, ErrorBody, Health, InstructionRequest, PoseIn, ProposalOptions,
-    ProposalRequest, ProposalState,
+    ProposalRequest, ProposalState, TestedPage,
 };
 
 /// The longest single long-poll for a choice, seconds (the server's bound is 300).
@@ -44,6 +44,15 @@ pub enum ClientError {
     /// The base URL is not a URL, or the blocking client's runtime could not start.
     #[error("{0}")]
     Setup(String),
+    /// The proposal is done and none of its candidates was stable (410 `no_stable_pose`):
+    /// there is no pose to wait for, and none will come.
+    #[error("no stable pose: {message}")]
+    NoStablePose {
+        /// The server's message (the proposal, and how its rollouts ended).
+        message: String,
+        /// The tested candidates counted by end reason (`fell`, `still_moving`, ...).
+        ends: std::collections::BTreeMap<String, usize>,
+    },
     /// A proposal ended without a result or choice (failed or cancelled).
     #[error("proposal {id} ended {status}: {message}")]
     Ended {
@@ -125,6 +134,10 @@ impl AsyncClient {
             .and_then(|v| v.trim().parse().ok());
         let text = resp.text().await.map_err(transport)?;
         Err(match serde_json::from_str::<ErrorBody>(&text) {
+            Ok(b) if b.error.code == "no_stable_pose" => ClientError::NoStablePose {
+                message: b.error.message,
+                ends: b.error.ends.unwrap_or_default(),
+            },
             Ok(b) => ClientError::Server {
                 status,
                 code: b.error.code,
@@ -317,11 +330,13 @@ impl AsyncClient {
     }
 
     /// Waits until the operator has chosen (long polls of at most 30 s each) and returns
-    /// the choice.
+    /// the choice. A busy server (429) is asked again after its `Retry-After`, within
+    /// `timeout`.
     ///
     /// # Errors
-    /// [`ClientError::Timeout`] when nothing was chosen within `timeout`; 404 or 410 when
-    /// the proposal is gone.
+    /// [`ClientError::Timeout`] when nothing was chosen within `timeout`;
+    /// [`ClientError::NoStablePose`] when the proposal is done without a stable pose; 404
+    /// or 410 when the proposal is gone.
     pub async fn wait_for_choice(
         &self,
         id: &str,
@@ -332,13 +347,30 @@ impl AsyncClient {
             let left = timeout.saturating_sub(start.elapsed());
             let wait = left.as_secs().min(POLL_SLICE_S);
             let url = self.url(&format!("/v1/proposals/{id}/choice?wait={wait}"));
-            let r = self
+            let r = match self
                 .send(
                     self.http.get(&url),
                     &url,
                     Duration::from_secs(wait) + Self::T,
                 )
-                .await?;
+                .await
+            {
+                Ok(r) => r,
+                Err(ClientError::Server {
+                    status: 429,
+                    retry_after,
+                    ..
+                }) => {
+                    let left = timeout.saturating_sub(start.elapsed());
+                    if left.is_zero() {
+                        return Err(ClientError::Timeout(timeout));
+                    }
+                    let pause = Duration::from_secs(retry_after.unwrap_or(1).max(1)).min(left);
+                    tokio::time::sleep(pause).await;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             if r.status() == StatusCode::OK {
                 return self.json(r, &url).await;
             }
@@ -346,6 +378,24 @@ impl AsyncClient {
                 return Err(ClientError::Timeout(timeout));
             }
         }
+    }
+
+    /// `GET /v1/proposals/{id}/tested?offset=&limit=`: one page of the tested candidates
+    /// of a done proposal (`limit` 1 to 5000).
+    ///
+    /// # Errors
+    /// 409 before the proposal is done, 400 for a limit out of range.
+    pub async fn tested(
+        &self,
+        id: &str,
+        offset: usize,
+        limit: usize,
+    ) -> Result<TestedPage, ClientError> {
+        let url = self.url(&format!(
+            "/v1/proposals/{id}/tested?offset={offset}&limit={limit}"
+        ));
+        let r = self.send(self.http.get(&url), &url, Self::T).await?;
+        self.json(r, &url).await
     }
 
     /// `DELETE /v1/proposals/{id}`: cancels and forgets it.
@@ -462,6 +512,14 @@ impl Client {
     /// As there.
     pub fn wait_for_choice(&self, id: &str, timeout: Duration) -> Result<Choice, ClientError> {
         self.rt.block_on(self.inner.wait_for_choice(id, timeout))
+    }
+
+    /// See [`AsyncClient::tested`].
+    ///
+    /// # Errors
+    /// As there.
+    pub fn tested(&self, id: &str, offset: usize, limit: usize) -> Result<TestedPage, ClientError> {
+        self.rt.block_on(self.inner.tested(id, offset, limit))
     }
 
     /// See [`AsyncClient::cancel`].

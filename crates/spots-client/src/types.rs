@@ -103,14 +103,19 @@ pub struct ErrorBody {
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(ToSchema))]
 pub struct ErrorInfo {
-    /// `bad_input`, `unauthorized`, `not_found`, `conflict`, `too_large`, `rejected`,
-    /// `busy`, `runtime` or `cancelled`.
+    /// `bad_input`, `unauthorized`, `forbidden`, `not_found`, `method_not_allowed`,
+    /// `conflict`, `gone`, `no_stable_pose`, `too_large`, `unsupported_media_type`,
+    /// `wrong_host`, `rejected`, `busy` or `runtime`.
     pub code: String,
     /// The JSON path of the bad field, when one is to blame (`scene.objects[2].geometry`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub field: Option<String>,
     /// The message.
     pub message: String,
+    /// For `no_stable_pose` (410): the tested candidates counted by how their rollouts
+    /// ended (`fell`, `still_moving`, ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ends: Option<std::collections::BTreeMap<String, usize>>,
 }
 
 /// Where the chosen pose came from.
@@ -212,13 +217,31 @@ pub struct ProposalState {
     pub instruction: String,
     /// Grows by one with every change but progress.
     pub revision: u64,
-    /// Exactly `spots-cli verify --json`'s result, once `done`.
+    /// `spots-cli verify --json`'s result, once `done`, without `tested` (page through it
+    /// with `GET /v1/proposals/{id}/tested`; `result.stats.tested` counts it).
     #[cfg_attr(feature = "openapi", schema(value_type = Option<Object>))]
     pub result: Option<serde_json::Value>,
     /// Why it failed.
     pub error: Option<ErrorInfo>,
     /// The operator's choice, once made.
     pub choice: Option<Choice>,
+}
+
+/// `GET /v1/proposals/{id}/tested`: one page of a done proposal's tested candidates (the
+/// proposal's state leaves them out: they can number hundreds of thousands).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(ToSchema))]
+pub struct TestedPage {
+    /// The state's revision these belong to (a re-ranking changes their rewards and
+    /// density).
+    pub revision: u64,
+    /// How many candidates were tested in all.
+    pub total: usize,
+    /// The index of `items[0]` among them.
+    pub offset: usize,
+    /// Entries exactly as `spots-cli verify --json` writes `tested`.
+    #[cfg_attr(feature = "openapi", schema(value_type = Vec<Object>))]
+    pub items: Vec<serde_json::Value>,
 }
 
 /// One line of `GET /v1/proposals`.

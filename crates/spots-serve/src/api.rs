@@ -15,7 +15,7 @@ use axum::response::{IntoResponse, Response};
 use futures_util::stream::Stream;
 use spots_client::{
     Choice, ChoiceRequest, ChoiceSource, Created, Health, InstructionRequest, ProposalList,
-    ProposalRequest, ProposalState, Status,
+    ProposalState, Status,
 };
 
 use crate::store::{AppState, Inner, Proposal, lock, now_ms};
@@ -109,7 +109,7 @@ pub(crate) async fn openapi() -> Response {
 }
 
 /// Unknown `/v1` paths.
-pub(crate) async fn not_found(uri: axum::http::Uri) -> ApiError {
+pub(crate) async fn not_found(uri: axum::extract::OriginalUri) -> ApiError {
     ApiError::not_found(format!("no endpoint {} (docs/serve.md)", uri.path()))
 }
 
@@ -120,8 +120,30 @@ pub(crate) async fn list(State(state): Shared) -> Json<ProposalList> {
     })
 }
 
+/// `POST /v1/proposals`'s body as the server reads it: the scene stays text (it is parsed
+/// once, straight into the scene format, whose counts are bounded while parsing), never a
+/// `serde_json::Value` tree ([`ProposalRequest`] is the same on the wire).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ProposalIn {
+    scene: Box<serde_json::value::RawValue>,
+    #[serde(default)]
+    options: spots_client::ProposalOptions,
+}
+
+/// Unknown methods on a known `/v1` path.
+pub(crate) async fn method_not_allowed(
+    method: axum::http::Method,
+    uri: axum::extract::OriginalUri,
+) -> ApiError {
+    ApiError::method_not_allowed(format!(
+        "{method} is not allowed on {} (docs/serve.md)",
+        uri.path()
+    ))
+}
+
 /// Checks a request's scene and options and makes the proposal (not yet queued).
-fn make_proposal(state: &AppState, req: ProposalRequest) -> Result<Proposal, ApiError> {
+fn make_proposal(state: &AppState, req: ProposalIn) -> Result<Proposal, ApiError> {
     let o = &req.options;
     let backend = o.backend.clone().unwrap_or_else(|| "rapier".to_owned());
     if spots_physics::backend_by_name(&backend).is_none() {
@@ -158,8 +180,7 @@ fn make_proposal(state: &AppState, req: ProposalRequest) -> Result<Proposal, Api
         ));
     }
     // The scene, parsed and checked as a scene file is, with its fields under `scene.`.
-    let text = serde_json::to_string(&req.scene)
-        .map_err(|e| ApiError::bad_input("scene", e.to_string()))?;
+    let text = req.scene.get();
     // Files only inside --assets, checked before anything reads the file system.
     let assets = match (&state.assets, &o.scene_dir) {
         (Some(a), Some(d)) => Some(
@@ -174,7 +195,7 @@ fn make_proposal(state: &AppState, req: ProposalRequest) -> Result<Proposal, Api
         }
         (a, None) => a.clone(),
     };
-    let src = spots_core::confine::parse_confined(&text, assets.as_ref())
+    let src = spots_core::confine::parse_confined(text, assets.as_ref())
         .map_err(|e| ApiError::scene(&e))?;
     let reasoner = match &o.reasoner {
         Some(r) => r.clone(),
@@ -193,7 +214,7 @@ fn make_proposal(state: &AppState, req: ProposalRequest) -> Result<Proposal, Api
         .clone()
         .unwrap_or_else(|| src.scene.instruction.clone());
     Ok(Proposal {
-        id: state.new_id(),
+        id: AppState::new_id()?,
         created_ms: now_ms(),
         target,
         src,
@@ -233,11 +254,11 @@ pub(crate) async fn propose(
                 "{} proposals are waiting, the most this server queues (spots-cli serve --queue); try again later",
                 state.config.queue
             ),
-            (state.mean_ms.load(Ordering::Relaxed) / 1000).clamp(1, 60),
+            state.retry_after(),
         ));
     }
     let bytes = body(b, &state)?;
-    let req: ProposalRequest = parse(&bytes)?;
+    let req: ProposalIn = parse(&bytes)?;
     // Parsing and validating a scene may read its meshes: off the async threads.
     let st = Arc::clone(&state);
     let p = tokio::task::spawn_blocking(move || make_proposal(&st, req))
@@ -414,8 +435,9 @@ pub(crate) async fn instruct(
     })
     .await
     .map_err(|e| ApiError::runtime(format!("re-ranking: {e}")))??;
-    let (run, result) = result;
-    let value = serde_json::to_value(&result).map_err(|e| ApiError::runtime(e.to_string()))?;
+    let (run, mut result) = result;
+    let value =
+        crate::store::result_value(&mut result).map_err(|e| ApiError::runtime(e.to_string()))?;
     let new_run = Arc::new(spots_core::VerifyRun {
         result,
         rollouts: run.rollouts.clone(),
@@ -579,6 +601,100 @@ fn make_choice(
     }
 }
 
+/// 410 for a proposal that is done without a stable pose, its ends counted.
+fn no_pose(id: &str, stats: &spots_core::pipeline::Stats) -> ApiError {
+    let ends: std::collections::BTreeMap<String, usize> = stats
+        .ends
+        .iter()
+        .map(|(k, n)| {
+            let name = serde_json::to_value(k)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_owned))
+                .unwrap_or_else(|| format!("{k:?}"));
+            (name, *n)
+        })
+        .collect();
+    let counted = ends
+        .iter()
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let dropped = if stats.dropped > 0 {
+        format!(
+            "; {} stable, all {} dropped at confirmation",
+            stats.stable, stats.dropped
+        )
+    } else {
+        String::new()
+    };
+    ApiError::no_pose(
+        format!(
+            "proposal {id} is done with no stable pose: of {} candidates tested, {counted}{dropped}",
+            stats.tested
+        ),
+        ends,
+    )
+}
+
+/// `?offset=&limit=` of `GET /tested`.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PageQuery {
+    offset: Option<usize>,
+    limit: Option<usize>,
+    #[allow(dead_code)]
+    access_token: Option<String>,
+}
+
+/// One page of `GET /v1/proposals/{id}/tested`, serialised straight from the run.
+#[derive(serde::Serialize)]
+struct TestedOut<'a> {
+    revision: u64,
+    total: usize,
+    offset: usize,
+    items: &'a [spots_core::pipeline::TestedCandidate],
+}
+
+/// `GET /v1/proposals/{id}/tested?offset=K&limit=N`: the tested candidates `K..K+N` of a
+/// done proposal, with the revision they belong to.
+pub(crate) async fn tested(
+    State(state): Shared,
+    Path(id): Path<String>,
+    q: Result<Query<PageQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, ApiError> {
+    let Query(q) = q.map_err(|e| ApiError::bad_input("(query)", e.body_text()))?;
+    let limit = q.limit.unwrap_or(1000);
+    if !(1..=limits::MAX_TESTED_PAGE).contains(&limit) {
+        return Err(ApiError::bad_input(
+            "limit",
+            format!("{limit} is out of range 1 to {}", limits::MAX_TESTED_PAGE),
+        ));
+    }
+    let p = state.get(&id)?;
+    let (run, revision) = {
+        let i = lock(&p.inner);
+        match (&i.run, i.status) {
+            (Some(r), Status::Done) => (Arc::clone(r), i.revision),
+            _ => return Err(ApiError::conflict(format!("proposal {id} is not done"))),
+        }
+    };
+    let all = &run.result.tested;
+    let offset = q.offset.unwrap_or(0).min(all.len());
+    let end = offset.saturating_add(limit).min(all.len());
+    let page = TestedOut {
+        revision,
+        total: all.len(),
+        offset,
+        items: &all[offset..end],
+    };
+    let body = serde_json::to_vec(&page).map_err(|e| ApiError::runtime(e.to_string()))?;
+    Ok((
+        [(axum::http::header::CONTENT_TYPE, "application/json")],
+        body,
+    )
+        .into_response())
+}
+
 /// `?wait=S` of the robot's long poll.
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -618,6 +734,12 @@ pub(crate) async fn wait_choice(
                 return Err(ApiError::gone(format!(
                     "proposal {id} ended without a choice"
                 )));
+            }
+            if i.status == Status::Done
+                && let Some(run) = &i.run
+                && run.result.candidates.is_empty()
+            {
+                return Err(no_pose(&id, &run.result.stats));
             }
         }
         if p.removed.load(Ordering::SeqCst) {

@@ -24,6 +24,8 @@ pub struct ApiError {
     pub info: ErrorInfo,
     /// `Retry-After`, seconds (429).
     pub retry_after: Option<u64>,
+    /// Whether the answer carries `WWW-Authenticate: Bearer` (401).
+    pub challenge: bool,
 }
 
 impl ApiError {
@@ -34,8 +36,10 @@ impl ApiError {
                 code: code.to_owned(),
                 field,
                 message,
+                ends: None,
             },
             retry_after: None,
+            challenge: false,
         }
     }
 
@@ -62,13 +66,53 @@ impl ApiError {
         Self::bad_input(field, message)
     }
 
-    /// 401.
+    /// 401, with `WWW-Authenticate: Bearer`.
     pub fn unauthorized() -> Self {
-        Self::new(
+        let mut e = Self::new(
             StatusCode::UNAUTHORIZED,
             "unauthorized",
             None,
             "this server needs `Authorization: Bearer TOKEN` (spots-cli serve --token)".to_owned(),
+        );
+        e.challenge = true;
+        e
+    }
+
+    /// 403: a request from another site's page.
+    pub fn forbidden(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::FORBIDDEN, "forbidden", None, message.into())
+    }
+
+    /// 405.
+    pub fn method_not_allowed(message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::METHOD_NOT_ALLOWED,
+            "method_not_allowed",
+            None,
+            message.into(),
+        )
+    }
+
+    /// 415: a body that is not `application/json`.
+    pub fn unsupported_media(got: Option<&str>) -> Self {
+        Self::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported_media_type",
+            None,
+            format!(
+                "request bodies must be `Content-Type: application/json` (got {})",
+                got.map_or_else(|| "none".to_owned(), |g| format!("{g:?}"))
+            ),
+        )
+    }
+
+    /// 421: a `Host` that does not name this server.
+    pub fn misdirected(message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::MISDIRECTED_REQUEST,
+            "wrong_host",
+            None,
+            message.into(),
         )
     }
 
@@ -85,6 +129,17 @@ impl ApiError {
     /// 410: the proposal ended without what was waited for.
     pub fn gone(message: impl Into<String>) -> Self {
         Self::new(StatusCode::GONE, "gone", None, message.into())
+    }
+
+    /// 410: the proposal is done and no candidate was stable; `ends` counts the tested
+    /// candidates by end reason.
+    pub fn no_pose(
+        message: impl Into<String>,
+        ends: std::collections::BTreeMap<String, usize>,
+    ) -> Self {
+        let mut e = Self::new(StatusCode::GONE, "no_stable_pose", None, message.into());
+        e.info.ends = Some(ends);
+        e
     }
 
     /// 413.
@@ -144,6 +199,12 @@ impl IntoResponse for ApiError {
             && let Ok(v) = HeaderValue::from_str(&s.to_string())
         {
             r.headers_mut().insert(header::RETRY_AFTER, v);
+        }
+        if self.challenge {
+            r.headers_mut().insert(
+                header::WWW_AUTHENTICATE,
+                HeaderValue::from_static("Bearer realm=\"spots\""),
+            );
         }
         r
     }

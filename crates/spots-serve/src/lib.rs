@@ -21,6 +21,7 @@ mod api;
 mod auth;
 mod error;
 mod geometry;
+mod guard;
 pub mod live;
 pub mod openapi;
 mod store;
@@ -55,6 +56,14 @@ pub mod limits {
     pub const MAX_INSTRUCTION: usize = 2000;
     /// Most event streams and long polls open at once; more get 429.
     pub const MAX_WATCHERS: usize = 256;
+    /// Most tested candidates one `GET /tested` page holds.
+    pub const MAX_TESTED_PAGE: usize = 5000;
+    /// Longest `Config::header_timeout` and `Config::body_timeout`, seconds.
+    pub const MAX_TIMEOUT_S: u64 = 600;
+    /// Most connections open at once; more are closed as they are accepted.
+    pub const MAX_CONNECTIONS: usize = 512;
+    /// Most `--allowed-host` names.
+    pub const MAX_ALLOWED_HOSTS: usize = 64;
 }
 
 /// How the server runs.
@@ -64,6 +73,9 @@ pub struct Config {
     pub addr: SocketAddr,
     /// The bearer token every `/v1` request must carry; required off loopback.
     pub token: Option<String>,
+    /// Host names the server answers besides its bound address and `localhost`
+    /// (`--allowed-host`, for a reverse proxy or a DNS name); any other `Host` gets 421.
+    pub allowed_hosts: Vec<String>,
     /// The only directory whose files submitted scenes may name; `None`: no files at all.
     pub assets: Option<PathBuf>,
     /// Largest request body, bytes.
@@ -82,6 +94,10 @@ pub struct Config {
     pub foxglove: Option<SocketAddr>,
     /// The LLM reasoner's limits, for `"reasoner": "llm"` (from the environment otherwise).
     pub llm: spots_reason::LlmOptions,
+    /// Longest wait for a request's headers once a connection is open or idle (10 s).
+    pub header_timeout: std::time::Duration,
+    /// Longest wait for a request's whole body (60 s).
+    pub body_timeout: std::time::Duration,
 }
 
 impl Default for Config {
@@ -89,6 +105,7 @@ impl Default for Config {
         Self {
             addr: SocketAddr::from(([127, 0, 0, 1], 8088)),
             token: None,
+            allowed_hosts: Vec::new(),
             assets: None,
             max_body: 16 * 1024 * 1024,
             workers: 1,
@@ -98,6 +115,8 @@ impl Default for Config {
             record: None,
             foxglove: None,
             llm: spots_reason::LlmOptions::default(),
+            header_timeout: std::time::Duration::from_secs(10),
+            body_timeout: std::time::Duration::from_secs(60),
         }
     }
 }
@@ -137,6 +156,34 @@ impl Config {
                     .to_owned(),
             ));
         }
+        if self.allowed_hosts.len() > limits::MAX_ALLOWED_HOSTS {
+            return Err(bad(
+                "--allowed-host",
+                format!(
+                    "{} names; the most is {}",
+                    self.allowed_hosts.len(),
+                    limits::MAX_ALLOWED_HOSTS
+                ),
+            ));
+        }
+        for h in &self.allowed_hosts {
+            let ok = !h.is_empty()
+                && h.len() <= 253
+                && h.split('.').all(|l| {
+                    !l.is_empty()
+                        && l.len() <= 63
+                        && l.chars().all(|c| c.is_ascii_alphanumeric() || c == '-')
+                });
+            if !ok {
+                return Err(bad(
+                    "--allowed-host",
+                    format!(
+                        "{h:?} is not a host name (letters, digits, `-` and `.`; no scheme, \
+                         port or path: any port is answered)"
+                    ),
+                ));
+            }
+        }
         let range = |flag: &str, v: usize, lo: usize, hi: usize| {
             if v < lo || v > hi {
                 Err(bad(flag, format!("{v} is out of range {lo} to {hi}")))
@@ -174,6 +221,17 @@ impl Config {
                 ),
             ));
         }
+        for (what, t) in [
+            ("header_timeout", self.header_timeout),
+            ("body_timeout", self.body_timeout),
+        ] {
+            if t.is_zero() || t.as_secs() > limits::MAX_TIMEOUT_S {
+                return Err(bad(
+                    what,
+                    format!("{t:?} is out of range (0, {} s]", limits::MAX_TIMEOUT_S),
+                ));
+            }
+        }
         if self.threads == Some(0) {
             return Err(bad("--threads", "must be at least 1".to_owned()));
         }
@@ -191,6 +249,10 @@ impl Config {
 /// Serves the API, the page and (with [`Config::foxglove`]) the live stream on `listener`
 /// until `shutdown` completes; then cancels running work and returns.
 ///
+/// Each connection's request headers must arrive within [`Config::header_timeout`] and
+/// its bodies within [`Config::body_timeout`]; at most [`limits::MAX_CONNECTIONS`] are open
+/// at once.
+///
 /// # Errors
 /// A configuration the workers or the Foxglove server cannot start with, or a failing
 /// listener.
@@ -200,6 +262,10 @@ pub async fn serve(
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> Result<(), ConfigError> {
     config.check()?;
+    let addr = listener.local_addr().map_err(|e| ConfigError {
+        flag: "--addr".to_owned(),
+        message: e.to_string(),
+    })?;
     let live = match config.foxglove {
         Some(a) => Some(live::Live::start(a).await.map_err(|message| ConfigError {
             flag: "--foxglove".to_owned(),
@@ -207,21 +273,12 @@ pub async fn serve(
         })?),
         None => None,
     };
-    let state = AppState::start(config, live)?;
+    let state = AppState::start(config, live, addr)?;
     let app = router(Arc::clone(&state));
-    let addr = listener.local_addr().map_err(|e| ConfigError {
-        flag: "--addr".to_owned(),
-        message: e.to_string(),
-    })?;
     tracing::info!(%addr, "listening");
-    let st = Arc::clone(&state);
-    let served = axum::serve(listener, app)
-        .with_graceful_shutdown(async move {
-            shutdown.await;
-            // Cancel the work and end the streams and long polls, so the drain is quick.
-            st.begin_shutdown();
-        })
-        .await;
+    let served = accept_loop(listener, app, state.config.header_timeout, shutdown).await;
+    // Cancel the work and end the streams and long polls, so the drain is quick.
+    state.begin_shutdown();
     // Joining the workers blocks, and an LLM reasoner owns a runtime of its own that must
     // not be dropped on an async thread: both off the async threads.
     let st = Arc::clone(&state);
@@ -230,6 +287,54 @@ pub async fn serve(
         flag: "--addr".to_owned(),
         message: e.to_string(),
     })
+}
+
+/// Accepts connections until `shutdown`, each served by hyper with the header read
+/// timeout; then lets the open ones finish (streams and long polls end at shutdown).
+async fn accept_loop(
+    listener: tokio::net::TcpListener,
+    app: axum::Router,
+    header_timeout: std::time::Duration,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let slots = Arc::new(tokio::sync::Semaphore::new(limits::MAX_CONNECTIONS));
+    let mut http = hyper::server::conn::http1::Builder::new();
+    http.timer(TokioTimer::new())
+        .header_read_timeout(header_timeout);
+    tokio::pin!(shutdown);
+    loop {
+        let (stream, peer) = tokio::select! {
+            r = listener.accept() => match r {
+                Ok(x) => x,
+                // A failed accept (out of descriptors, a reset) is the one connection's.
+                Err(e) => {
+                    tracing::warn!("accept: {e}");
+                    tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            () = &mut shutdown => break,
+        };
+        let Ok(slot) = Arc::clone(&slots).try_acquire_owned() else {
+            tracing::warn!(%peer, "refused: {} connections are open", limits::MAX_CONNECTIONS);
+            drop(stream);
+            continue;
+        };
+        let service = hyper_util::service::TowerToHyperService::new(app.clone());
+        let conn = graceful.watch(http.serve_connection(TokioIo::new(stream), service));
+        tokio::spawn(async move {
+            if let Err(e) = conn.await {
+                tracing::debug!(%peer, "connection: {e}");
+            }
+            drop(slot);
+        });
+    }
+    drop(listener);
+    // What still runs after the streams ended gets a few seconds.
+    let _ = tokio::time::timeout(std::time::Duration::from_secs(5), graceful.shutdown()).await;
+    Ok(())
 }
 
 /// The whole HTTP application over `state`: `/v1` (behind the token, when set), the page,
@@ -248,7 +353,9 @@ pub fn router(state: Arc<AppState>) -> axum::Router {
             "/proposals/{id}/choice",
             get(api::wait_choice).post(api::choose),
         )
+        .route("/proposals/{id}/tested", get(api::tested))
         .fallback(api::not_found)
+        .method_not_allowed_fallback(api::method_not_allowed)
         .route_layer(axum::middleware::from_fn_with_state(
             Arc::clone(&state),
             auth::require_token,
@@ -257,6 +364,13 @@ pub fn router(state: Arc<AppState>) -> axum::Router {
         .nest("/v1", v1)
         .merge(web::routes())
         .layer(axum::extract::DefaultBodyLimit::max(state.config.max_body))
+        .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(
+            state.config.body_timeout,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            Arc::clone(&state),
+            guard::check,
+        ))
         .layer(
             tower_http::trace::TraceLayer::new_for_http()
                 // The path only: a query may hold `access_token`.

@@ -1,9 +1,9 @@
 //! What the server holds: its proposals, their states, the queue and the workers.
 
 use std::collections::{HashMap, VecDeque};
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use spots_client::{
     Choice, ErrorInfo, Progress, ProposalOptions, ProposalState, ProposalSummary, Status,
@@ -24,6 +24,24 @@ pub(crate) fn now_ms() -> u64 {
 /// the server down with it).
 pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// `result` as the state carries it: `spots-cli verify --json`'s result without `tested`
+/// (`GET /tested` pages through that), serialised without ever copying `tested`.
+///
+/// # Errors
+/// A result that does not serialise.
+pub(crate) fn result_value(
+    result: &mut spots_core::pipeline::VerifyResult,
+) -> Result<serde_json::Value, serde_json::Error> {
+    let tested = std::mem::take(&mut result.tested);
+    let v = serde_json::to_value(&*result);
+    result.tested = tested;
+    let mut v = v?;
+    if let Some(m) = v.as_object_mut() {
+        m.remove("tested");
+    }
+    Ok(v)
 }
 
 /// A proposal's changing part.
@@ -123,6 +141,34 @@ impl Proposal {
     }
 }
 
+/// How many recent proposals' wall times `Retry-After` is estimated from.
+const RECENT: usize = 32;
+
+/// What `Retry-After` is estimated from.
+#[derive(Default)]
+struct Timing {
+    /// Wall times of the last [`RECENT`] proposals, oldest first.
+    recent: VecDeque<Duration>,
+    /// When each running proposal started.
+    running: Vec<Instant>,
+}
+
+/// `Retry-After`, seconds (1 to 60), from recent wall times and how long the
+/// longest-running proposal has run (see [`AppState::retry_after`]).
+fn retry_estimate(recent: impl Iterator<Item = Duration>, ran: Duration) -> u64 {
+    let mut recent: Vec<Duration> = recent.collect();
+    recent.sort_unstable();
+    let median = recent
+        .get(recent.len() / 2)
+        .copied()
+        .unwrap_or(Duration::from_secs(1));
+    median
+        .saturating_sub(ran)
+        .as_secs_f64()
+        .ceil()
+        .clamp(1.0, 60.0) as u64
+}
+
 /// The proposals, in the order they came.
 #[derive(Default)]
 pub(crate) struct Store {
@@ -135,12 +181,14 @@ pub struct AppState {
     /// The configuration it was started with.
     pub config: Config,
     pub(crate) store: Mutex<Store>,
-    next_id: AtomicU64,
     pub(crate) queue: Mutex<Option<std::sync::mpsc::SyncSender<Arc<Proposal>>>>,
     pub(crate) queued: AtomicUsize,
     pub(crate) running: AtomicUsize,
-    /// Mean wall seconds of a proposal, in milliseconds (for `Retry-After`).
-    pub(crate) mean_ms: AtomicU64,
+    /// The wall times of the last [`RECENT`] proposals and the start times of those
+    /// running (for `Retry-After`).
+    timing: Mutex<Timing>,
+    /// The `Host` values it answers.
+    pub(crate) hosts: crate::guard::Hosts,
     pub(crate) pool: rayon::ThreadPool,
     /// Reasoners by kind, built once (the embedded model loads in about half a second).
     pub(crate) choosers: Mutex<HashMap<String, Option<SharedChooser>>>,
@@ -166,13 +214,16 @@ impl std::fmt::Debug for AppState {
 }
 
 impl AppState {
-    /// Starts the workers for `config`; finished proposals also go to `live`.
+    /// Starts the workers for `config` on a server bound to `bound` (whose address, with
+    /// `localhost` and `config.allowed_hosts`, are the `Host` values it answers); finished
+    /// proposals also go to `live`.
     ///
     /// # Errors
     /// Threads or the Foxglove server that cannot start, an unreadable `--assets`.
     pub fn start(
         config: Config,
         live: Option<crate::live::Live>,
+        bound: std::net::SocketAddr,
     ) -> Result<Arc<Self>, ConfigError> {
         let bad = |flag: &str, message: String| ConfigError {
             flag: flag.to_owned(),
@@ -194,14 +245,15 @@ impl AppState {
             .transpose()?;
         let (tx, rx) = std::sync::mpsc::sync_channel::<Arc<Proposal>>(config.queue);
         let workers = config.workers;
+        let hosts = crate::guard::Hosts::new(bound, &config.allowed_hosts);
         let state = Arc::new(Self {
             config,
             store: Mutex::default(),
-            next_id: AtomicU64::new(1),
             queue: Mutex::new(Some(tx)),
             queued: AtomicUsize::new(0),
             running: AtomicUsize::new(0),
-            mean_ms: AtomicU64::new(1000),
+            timing: Mutex::default(),
+            hosts,
             pool,
             choosers: Mutex::default(),
             live,
@@ -267,15 +319,51 @@ impl AppState {
             .collect()
     }
 
-    /// A new id.
-    pub(crate) fn new_id(&self) -> String {
-        format!("p{}", self.next_id.fetch_add(1, Ordering::Relaxed))
+    /// A new id: `p` and 128 random bits from the operating system, in hex, so that no
+    /// page can guess another's proposal.
+    ///
+    /// # Errors
+    /// The operating system has no randomness to give.
+    pub(crate) fn new_id() -> Result<String, ApiError> {
+        let mut b = [0u8; 16];
+        getrandom::fill(&mut b)
+            .map_err(|e| ApiError::runtime(format!("no randomness for a proposal id: {e}")))?;
+        Ok(format!("p{:032x}", u128::from_le_bytes(b)))
+    }
+
+    /// A worker starts a proposal: returns its start, for [`AppState::finished_one`].
+    pub(crate) fn started_one(&self) -> Instant {
+        let now = Instant::now();
+        lock(&self.timing).running.push(now);
+        now
+    }
+
+    /// A worker ended the proposal it started at `t0`.
+    pub(crate) fn finished_one(&self, t0: Instant) {
+        let mut t = lock(&self.timing);
+        if let Some(k) = t.running.iter().position(|s| *s == t0) {
+            t.running.swap_remove(k);
+        }
+        if t.recent.len() == RECENT {
+            t.recent.pop_front();
+        }
+        t.recent.push_back(t0.elapsed());
+    }
+
+    /// `Retry-After` for a full queue, seconds (1 to 60): a place in the queue frees when
+    /// the next running proposal ends, estimated as the median wall time of the last
+    /// [`RECENT`] proposals less how long the longest-running one has run. A median, so
+    /// that one heavy proposal does not inflate it.
+    pub(crate) fn retry_after(&self) -> u64 {
+        let t = lock(&self.timing);
+        let ran = t.running.iter().map(Instant::elapsed).max();
+        retry_estimate(t.recent.iter().copied(), ran.unwrap_or_default())
     }
 
     /// Stores `p` and queues it; 429 when the queue is full (nothing is stored then).
     pub(crate) fn submit(&self, p: Arc<Proposal>) -> Result<(), ApiError> {
+        let retry = self.retry_after();
         let mut store = lock(&self.store);
-        let retry = (self.mean_ms.load(Ordering::Relaxed) / 1000).clamp(1, 60);
         {
             let q = lock(&self.queue);
             let Some(tx) = q.as_ref() else {
@@ -364,5 +452,24 @@ impl AppState {
             spots_reason::scene::chooser_with(k, &self.config.llm).map_err(|e| e.to_string())?;
         lock(&self.choosers).insert(kind.to_owned(), c.clone());
         Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn retry_after_is_the_median_left_of_the_running_one() {
+        let s = Duration::from_secs;
+        // One heavy proposal among quick ones does not inflate it.
+        let recent = [s(2), s(2), s(2), s(55), s(2)];
+        assert_eq!(retry_estimate(recent.into_iter(), s(0)), 2);
+        // The running one is half-way: what is left of the median.
+        assert_eq!(retry_estimate([s(8); 5].into_iter(), s(4)), 4);
+        // Nothing known yet, or overdue: a second. Never past a minute.
+        assert_eq!(retry_estimate(std::iter::empty(), s(0)), 1);
+        assert_eq!(retry_estimate([s(3)].into_iter(), s(9)), 1);
+        assert_eq!(retry_estimate([s(500)].into_iter(), s(0)), 60);
     }
 }

@@ -35,7 +35,7 @@ fn asset(path: &str) -> Response {
             NOT_BUILT,
         )
             .into_response(),
-        None => (StatusCode::NOT_FOUND, "not found").into_response(),
+        None => crate::ApiError::not_found(format!("no page file {path}")).into_response(),
     }
 }
 
@@ -46,5 +46,16 @@ pub fn page_built() -> bool {
 
 /// `/` and the page's files.
 pub(crate) fn routes() -> axum::Router<Arc<AppState>> {
-    axum::Router::new().fallback(|uri: axum::http::Uri| async move { asset(uri.path()) })
+    axum::Router::new().fallback(
+        |method: axum::http::Method, uri: axum::http::Uri| async move {
+            if method == axum::http::Method::GET || method == axum::http::Method::HEAD {
+                asset(uri.path())
+            } else {
+                crate::ApiError::method_not_allowed(format!(
+                    "{method} is not allowed on the page's files"
+                ))
+                .into_response()
+            }
+        },
+    )
 }

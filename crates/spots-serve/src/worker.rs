@@ -2,7 +2,6 @@
 
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex, Weak};
-use std::time::Instant;
 
 use spots_client::{ErrorInfo, Status};
 use spots_core::SpotsError;
@@ -24,7 +23,7 @@ pub(crate) fn run(
             continue;
         }
         state.running.fetch_add(1, Ordering::SeqCst);
-        let t0 = Instant::now();
+        let t0 = state.started_one();
         // A panic in the pipeline fails this proposal, not the worker.
         let outcome =
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(&state, &p)));
@@ -35,12 +34,11 @@ pub(crate) fn run(
                     code: "runtime".to_owned(),
                     field: None,
                     message: "internal error while running the proposal".to_owned(),
+                    ends: None,
                 });
             });
         }
-        let ms = t0.elapsed().as_millis() as u64;
-        let old = state.mean_ms.load(Ordering::Relaxed);
-        state.mean_ms.store((old * 3 + ms) / 4, Ordering::Relaxed);
+        state.finished_one(t0);
         state.running.fetch_sub(1, Ordering::SeqCst);
     }
 }
@@ -122,8 +120,8 @@ fn execute(state: &AppState, p: &Proposal) {
         spots_core::pipeline::verify_observed(&p.src, backend.as_ref(), &opts, &progress, &prepared)
     });
     match run {
-        Ok(run) => {
-            let result = match serde_json::to_value(&run.result) {
+        Ok(mut run) => {
+            let result = match crate::store::result_value(&mut run.result) {
                 Ok(v) => v,
                 Err(e) => {
                     let msg = format!("serialising the result: {e}");

@@ -1,160 +1,15 @@
 //! In-process tests of every endpoint of the operator station, its errors and its limits,
 //! through the real HTTP stack on 127.0.0.1 and the Rust client (spots-client).
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use common::*;
 use serde_json::{Value, json};
 use spots_client::{Client, ClientError, ProposalOptions, Status};
 use spots_serve::Config;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scene(rel: &str) -> Value {
-    let text = std::fs::read_to_string(repo().join(rel)).expect("scene file");
-    serde_json::from_str(&text).expect("scene JSON")
-}
-
-/// A server on 127.0.0.1 (an ephemeral port) for the length of a test.
-struct Server {
-    base: String,
-    stop: Option<tokio::sync::oneshot::Sender<()>>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl Server {
-    fn start(mut config: Config) -> Self {
-        config.addr = "127.0.0.1:0".parse().expect("addr");
-        let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-        let (addr_tx, addr_rx) = std::sync::mpsc::channel();
-        let thread = std::thread::spawn(move || {
-            let rt = tokio::runtime::Builder::new_multi_thread()
-                .worker_threads(2)
-                .enable_all()
-                .build()
-                .expect("runtime");
-            rt.block_on(async move {
-                let l = tokio::net::TcpListener::bind(config.addr)
-                    .await
-                    .expect("bind");
-                addr_tx.send(l.local_addr().expect("addr")).expect("send");
-                spots_serve::serve(config, l, async {
-                    let _ = rx.await;
-                })
-                .await
-                .expect("serve");
-            });
-        });
-        let addr = addr_rx.recv().expect("address");
-        Self {
-            base: format!("http://{addr}"),
-            stop: Some(tx),
-            thread: Some(thread),
-        }
-    }
-
-    fn client(&self) -> Client {
-        Client::new(&self.base).expect("client")
-    }
-
-    /// A raw request: (status, headers, body).
-    fn raw(
-        &self,
-        method: &str,
-        path: &str,
-        body: Option<Vec<u8>>,
-        token: Option<&str>,
-    ) -> (u16, reqwest::header::HeaderMap, Value) {
-        let rt = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-            .expect("rt");
-        rt.block_on(async {
-            let c = reqwest::Client::new();
-            let url = format!("{}{path}", self.base);
-            let mut r = c.request(method.parse().expect("method"), &url);
-            if let Some(b) = body {
-                r = r.header("content-type", "application/json").body(b);
-            }
-            if let Some(t) = token {
-                r = r.bearer_auth(t);
-            }
-            let resp = r.send().await.expect("send");
-            let status = resp.status().as_u16();
-            let headers = resp.headers().clone();
-            let text = resp.text().await.expect("text");
-            (
-                status,
-                headers,
-                serde_json::from_str(&text).unwrap_or(Value::String(text)),
-            )
-        })
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        if let Some(s) = self.stop.take() {
-            let _ = s.send(());
-        }
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-fn config() -> Config {
-    Config {
-        assets: Some(repo().join("assets")),
-        threads: Some(2),
-        ..Config::default()
-    }
-}
-
-fn no_reasoner() -> ProposalOptions {
-    ProposalOptions {
-        reasoner: Some("none".to_owned()),
-        ..ProposalOptions::default()
-    }
-}
-
-/// A client of `s` and a finished proposal of the block on the floor (no reasoner).
-fn done_box(s: &Server) -> (Client, String, spots_client::ProposalState) {
-    let c = s.client();
-    let id = c
-        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
-        .expect("propose");
-    let st = c.wait_done(&id, Duration::from_secs(60)).expect("done");
-    (c, id, st)
-}
-
-/// A robot on a thread of its own, long-polling for the choice of `id` (30 s at most).
-fn waiting_robot(
-    s: &Server,
-    id: &str,
-) -> std::thread::JoinHandle<Result<spots_client::Choice, ClientError>> {
-    let (base, id) = (s.base.clone(), id.to_owned());
-    std::thread::spawn(move || {
-        Client::new(&base)
-            .expect("client")
-            .wait_for_choice(&id, Duration::from_secs(30))
-    })
-}
-
-fn server_error(e: ClientError) -> (u16, String, Option<String>, String) {
-    match e {
-        ClientError::Server {
-            status,
-            code,
-            field,
-            message,
-            ..
-        } => (status, code, field, message),
-        other => panic!("expected a server error, got {other}"),
-    }
-}
 
 #[test]
 fn propose_wait_choose_round_trip() {
@@ -169,10 +24,11 @@ fn propose_wait_choose_round_trip() {
         "{:?}",
         st.progress
     );
-    // The result is exactly what `verify --json` gives: the same keys.
-    for k in ["candidates", "tested", "stats", "params", "spots_version"] {
+    // The result is what `verify --json` gives, without `tested`, which is paged.
+    for k in ["candidates", "stats", "params", "spots_version"] {
         assert!(result.get(k).is_some(), "{k}");
     }
+    assert!(result.get("tested").is_none());
     // Geometry: the floor and the block's parts.
     let (code, _, g) = s.raw("GET", &format!("/v1/proposals/{id}/geometry"), None, None);
     assert_eq!(code, 200);

@@ -1,0 +1,281 @@
+//! What a request must be before any handler sees it (docs/serve.md, "Security"):
+//!
+//! - its `Host` names this server: the bound address, `localhost`, or an `--allowed-host`
+//!   (421 otherwise), which closes DNS rebinding;
+//! - under `/v1`, it comes from this server's own page or from a client that is not a
+//!   browser: an `Origin` other than the server's own, or `Sec-Fetch-Site` `cross-site` or
+//!   `same-site`, is 403, so that no other web page the operator has open can choose a pose;
+//! - a request with a body says `Content-Type: application/json` (415 otherwise: a browser
+//!   sends `text/plain` across origins without asking first), and a `Content-Length` over
+//!   `--max-body` is 413 before the body is read.
+
+use std::net::{IpAddr, SocketAddr};
+use std::sync::Arc;
+
+use axum::extract::{Request, State};
+use axum::http::{HeaderMap, Method, header};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+
+use crate::{ApiError, AppState};
+
+/// The `Host` values a server answers.
+#[derive(Clone, Debug)]
+pub(crate) struct Hosts {
+    /// The address it is bound to.
+    bound: SocketAddr,
+    /// `--allowed-host` names, lower case.
+    names: Vec<String>,
+}
+
+impl Hosts {
+    pub(crate) fn new(bound: SocketAddr, names: &[String]) -> Self {
+        Self {
+            bound,
+            names: names.iter().map(|n| n.to_ascii_lowercase()).collect(),
+        }
+    }
+
+    /// Whether `host` (a `Host` header's value: a name or an IP, with or without a port)
+    /// names this server. Any port is taken: a reverse proxy may forward another one.
+    fn allows(&self, host: &str) -> bool {
+        let Some((name, _port)) = split_host(host) else {
+            return false;
+        };
+        if let Ok(ip) = name.parse::<IpAddr>() {
+            // An IP literal cannot be rebound; it must still be this server's address
+            // (any of them when bound to all interfaces).
+            return ip == self.bound.ip()
+                || self.bound.ip().is_unspecified()
+                || (self.bound.ip().is_loopback() && ip.is_loopback());
+        }
+        name == "localhost" || self.names.iter().any(|n| *n == name)
+    }
+}
+
+/// `host[:port]` or `[v6][:port]` as (lower-case host, port).
+fn split_host(host: &str) -> Option<(String, Option<u16>)> {
+    let host = host.trim();
+    if host.is_empty() {
+        return None;
+    }
+    let (name, port) = if let Some(rest) = host.strip_prefix('[') {
+        let (v6, after) = rest.split_once(']')?;
+        let port = match after {
+            "" => None,
+            p => Some(p.strip_prefix(':')?.parse().ok()?),
+        };
+        (v6.to_owned(), port)
+    } else {
+        match host.rsplit_once(':') {
+            Some((n, p)) => (n.to_owned(), Some(p.parse().ok()?)),
+            None => (host.to_owned(), None),
+        }
+    };
+    if name.is_empty() || name.contains(['/', '@', ' ']) {
+        return None;
+    }
+    Some((name.to_ascii_lowercase(), port))
+}
+
+/// The authority (`host[:port]`, lower case, default port dropped) of an `Origin` value.
+fn origin_authority(origin: &str) -> Option<String> {
+    let (scheme, rest) = origin.split_once("://")?;
+    let default = match scheme.to_ascii_lowercase().as_str() {
+        "http" => 80,
+        "https" => 443,
+        _ => return None,
+    };
+    let (name, port) = split_host(rest)?;
+    Some(authority(&name, port.filter(|p| *p != default)))
+}
+
+fn authority(name: &str, port: Option<u16>) -> String {
+    let name = if name.contains(':') {
+        format!("[{name}]")
+    } else {
+        name.to_owned()
+    };
+    match port {
+        Some(p) => format!("{name}:{p}"),
+        None => name,
+    }
+}
+
+/// Whether a request with these headers came from another site's page.
+fn foreign(headers: &HeaderMap, host: &str, hosts: &Hosts) -> Option<String> {
+    if let Some(site) = headers.get("sec-fetch-site").and_then(|v| v.to_str().ok())
+        && matches!(
+            site.to_ascii_lowercase().as_str(),
+            "cross-site" | "same-site"
+        )
+    {
+        return Some(format!("Sec-Fetch-Site is {site}"));
+    }
+    let origin = headers.get(header::ORIGIN)?;
+    let Ok(origin) = origin.to_str() else {
+        return Some("the Origin header is not text".to_owned());
+    };
+    let own = split_host(host).map(|(n, p)| {
+        // The page's own origin as the browser writes it: with the port unless default.
+        [
+            authority(&n, p),
+            authority(&n, p.filter(|p| ![80, 443].contains(p))),
+        ]
+    });
+    match origin_authority(origin) {
+        Some(a) if own.as_ref().is_some_and(|o| o.contains(&a)) => None,
+        // A page served under an `--allowed-host` name (behind a proxy that rewrites Host).
+        Some(a) if split_host(&a).is_some_and(|(n, _)| hosts.names.contains(&n)) => None,
+        _ => Some(format!("Origin {origin} is not this server's own")),
+    }
+}
+
+/// Middleware over every route: the `Host` check, and under `/v1` the origin, content
+/// type and length checks.
+pub(crate) async fn check(
+    State(state): State<Arc<AppState>>,
+    req: Request,
+    next: Next,
+) -> Response {
+    let host = req
+        .headers()
+        .get(header::HOST)
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_owned)
+        .or_else(|| req.uri().authority().map(|a| a.as_str().to_owned()))
+        .unwrap_or_default();
+    let hosts = &state.hosts;
+    if !hosts.allows(&host) {
+        return ApiError::misdirected(format!(
+            "Host {host:?} does not name this server: it answers its bound address ({}), \
+             localhost and the names given with --allowed-host",
+            hosts.bound
+        ))
+        .into_response();
+    }
+    if !req.uri().path().starts_with("/v1") {
+        return next.run(req).await;
+    }
+    if let Some(why) = foreign(req.headers(), &host, hosts) {
+        return ApiError::forbidden(format!(
+            "{why}: only this server's own page, or a client that is not a browser, may use \
+             the API"
+        ))
+        .into_response();
+    }
+    let length = req
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    if length.is_some_and(|n| n > state.config.max_body as u64) {
+        return ApiError::too_large(state.config.max_body).into_response();
+    }
+    let has_body = length.is_some_and(|n| n > 0)
+        || req.headers().contains_key(header::TRANSFER_ENCODING)
+        || *req.method() == Method::POST;
+    if has_body && !is_json(req.headers()) {
+        return ApiError::unsupported_media(
+            req.headers()
+                .get(header::CONTENT_TYPE)
+                .and_then(|v| v.to_str().ok()),
+        )
+        .into_response();
+    }
+    next.run(req).await
+}
+
+/// `Content-Type: application/json`, with parameters or not.
+fn is_json(headers: &HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .is_some_and(|m| m.trim().eq_ignore_ascii_case("application/json"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hosts(bound: &str, names: &[&str]) -> Hosts {
+        let names: Vec<String> = names.iter().map(|s| (*s).to_owned()).collect();
+        Hosts::new(bound.parse().expect("addr"), &names)
+    }
+
+    #[test]
+    fn hosts_name_the_bound_address_localhost_or_an_allowed_name() {
+        let h = hosts("127.0.0.1:8088", &["Robot.Lab"]);
+        for ok in [
+            "127.0.0.1:8088",
+            "127.0.0.1",
+            "localhost:8088",
+            "LOCALHOST",
+            "robot.lab",
+            "robot.lab:443",
+            "[::1]:8088",
+        ] {
+            assert!(h.allows(ok), "{ok}");
+        }
+        for bad in [
+            "evil.example:8088",
+            "127.0.0.1.nip.io:8088",
+            "10.0.0.5:8088",
+            "",
+            "localhost:notaport",
+            "a@localhost",
+        ] {
+            assert!(!h.allows(bad), "{bad}");
+        }
+        let any = hosts("0.0.0.0:8088", &[]);
+        assert!(any.allows("10.0.0.5:8088"));
+        assert!(!any.allows("spots.example:8088"));
+    }
+
+    #[test]
+    fn origins_must_be_the_servers_own() {
+        let h = hosts("127.0.0.1:8088", &["spots.lab"]);
+        let with = |pairs: &[(&str, &str)]| {
+            let mut m = HeaderMap::new();
+            for (k, v) in pairs {
+                m.insert(
+                    axum::http::HeaderName::from_bytes(k.as_bytes()).expect("name"),
+                    v.parse().expect("value"),
+                );
+            }
+            m
+        };
+        let host = "127.0.0.1:8088";
+        assert!(foreign(&with(&[]), host, &h).is_none());
+        assert!(foreign(&with(&[("origin", "http://127.0.0.1:8088")]), host, &h).is_none());
+        assert!(foreign(&with(&[("sec-fetch-site", "same-origin")]), host, &h).is_none());
+        assert!(
+            foreign(
+                &with(&[("origin", "https://spots.lab")]),
+                "127.0.0.1:8088",
+                &h
+            )
+            .is_none()
+        );
+        for bad in [
+            &[("origin", "http://127.0.0.1:9999")][..],
+            &[("origin", "http://localhost:8088")],
+            &[("origin", "null")],
+            &[("origin", "http://evil.example")],
+            &[("sec-fetch-site", "cross-site")],
+            &[("sec-fetch-site", "same-site")],
+        ] {
+            assert!(foreign(&with(bad), host, &h).is_some(), "{bad:?}");
+        }
+        // Default ports: the browser leaves them out of the Origin.
+        assert!(
+            foreign(
+                &with(&[("origin", "http://robot")]),
+                "robot:80",
+                &hosts("0.0.0.0:80", &[])
+            )
+            .is_none()
+        );
+    }
+}
