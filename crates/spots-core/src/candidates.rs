@@ -8,7 +8,8 @@ use parry3d::math::{Pose as PPose, Vec3 as PVec3};
 use parry3d::query::{Ray, ShapeCastOptions};
 use serde::Serialize;
 
-use crate::error::SceneError;
+use crate::cancel::Cancel;
+use crate::error::{SceneError, SpotsError};
 use crate::geometry::{to_ppose, to_pvec};
 use crate::math::{DQuat, DVec3, Pose};
 use crate::prepare::PreparedScene;
@@ -53,6 +54,19 @@ pub enum Placement {
 /// # Errors
 /// An empty candidate set (e.g. `on` objects with no upward-facing surface), naming the field.
 pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candidate>, SceneError> {
+    generate_cancellable(scene, spec, Cancel::NONE).map_err(crate::cancel::scene_only)
+}
+
+/// [`generate`], asking `cancel` between rows of grid points and of ray casts.
+///
+/// # Errors
+/// As [`generate`] (as [`SpotsError::Scene`]), and [`SpotsError::Cancelled`] once `cancel`
+/// is set.
+pub fn generate_cancellable(
+    scene: &PreparedScene,
+    spec: &CandidateSpec,
+    cancel: Cancel<'_>,
+) -> Result<Vec<Candidate>, SpotsError> {
     let mut points: Vec<([f64; 3], Option<String>)> = Vec::new();
     if let Some(p) = &spec.points {
         points.extend(p.iter().map(|p| (*p, None)));
@@ -61,6 +75,7 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
         // Validation bounded the count (`limits::MAX_CANDIDATES`), so these fit a usize.
         let n = |k: usize| g.points_per_axis()[k] as usize;
         for i in 0..n(0) {
+            cancel.check()?;
             for j in 0..n(1) {
                 for k in 0..n(2) {
                     points.push((
@@ -82,15 +97,17 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
                 return Err(SceneError::new(
                     format!("candidates.on[{i}]"),
                     format!("{name:?} is not a fixed object; supports must be fixed"),
-                ));
+                )
+                .into());
             };
-            let found = support_points(scene, bi, spacing)
+            let found = support_points_cancellable(scene, bi, spacing, cancel)?
                 .map_err(|m| SceneError::new("candidates.spacing", format!("on {name:?}: {m}")))?;
             if found.is_empty() {
                 return Err(SceneError::new(
                     format!("candidates.on[{i}]"),
                     format!("{name:?} has no upward-facing surface at spacing {spacing} m"),
-                ));
+                )
+                .into());
             }
             points.extend(
                 found
@@ -108,7 +125,10 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
         &format!("{np} points × {no} orientations × {ny} yaws"),
     )?;
     let mut out = Vec::with_capacity(points.len() * yaws.len() * scene.orientations.len());
-    for (point, support) in &points {
+    for (n, (point, support)) in points.iter().enumerate() {
+        if n % 4096 == 0 {
+            cancel.check()?;
+        }
         for (oi, (_, q)) in scene.orientations.iter().enumerate() {
             for &yaw in &yaws {
                 out.push(Candidate {
@@ -123,7 +143,7 @@ pub fn generate(scene: &PreparedScene, spec: &CandidateSpec) -> Result<Vec<Candi
         }
     }
     if out.is_empty() {
-        return Err(SceneError::new("candidates", "empty candidate set"));
+        return Err(SceneError::new("candidates", "empty candidate set").into());
     }
     Ok(out)
 }
@@ -141,6 +161,21 @@ pub fn support_points(
     bi: usize,
     spacing: f64,
 ) -> Result<Vec<DVec3>, String> {
+    support_points_cancellable(scene, bi, spacing, Cancel::NONE)
+        .unwrap_or_else(|_| Err("cancelled".to_owned()))
+}
+
+/// [`support_points`], asking `cancel` before each row of rays: `Err` once it is set, else
+/// what [`support_points`] returns.
+///
+/// # Errors
+/// [`SpotsError::Cancelled`] once `cancel` is set.
+pub fn support_points_cancellable(
+    scene: &PreparedScene,
+    bi: usize,
+    spacing: f64,
+    cancel: Cancel<'_>,
+) -> Result<Result<Vec<DVec3>, String>, SpotsError> {
     let compound = scene
         .static_shape
         .as_compound()
@@ -156,7 +191,7 @@ pub fn support_points(
         }
     }
     if lo.x > hi.x {
-        return Ok(Vec::new());
+        return Ok(Ok(Vec::new()));
     }
     let top = compound.local_aabb().maxs.z + 0.05;
     let min_nz = MAX_SUPPORT_SLOPE_DEG.to_radians().cos() as f32;
@@ -168,19 +203,20 @@ pub fn support_points(
     let rays = cells(hi.x - lo.x) * cells(hi.y - lo.y);
     // Also catches the infinity of a subnormal spacing.
     if !rays.is_finite() || rays > crate::limits::MAX_SURFACE_SAMPLES as f64 {
-        return Err(format!(
+        return Ok(Err(format!(
             "a {:.3} m × {:.3} m footprint at spacing {spacing} m needs {rays:.3e} ray casts; \
              the limit is {:e}: use a coarser spacing",
             hi.x - lo.x,
             hi.y - lo.y,
             crate::limits::MAX_SURFACE_SAMPLES
-        ));
+        )));
     }
     let (nx, ny) = (cells(hi.x - lo.x) as usize, cells(hi.y - lo.y) as usize);
     let ox = f64::from(lo.x) + (f64::from(hi.x - lo.x) - (nx - 1) as f64 * spacing) / 2.0;
     let oy = f64::from(lo.y) + (f64::from(hi.y - lo.y) - (ny - 1) as f64 * spacing) / 2.0;
     let mut out = Vec::new();
     for i in 0..nx {
+        cancel.check()?;
         for j in 0..ny {
             let x = (ox + i as f64 * spacing) as f32;
             let y = (oy + j as f64 * spacing) as f32;
@@ -212,7 +248,7 @@ pub fn support_points(
         }
     }
     out.dedup_by(|a, b| (*a - *b).length() < 1e-6);
-    Ok(out)
+    Ok(Ok(out))
 }
 
 /// Places a candidate: lift above the point (as far as fits, up to `placement.lift`), check

@@ -15,7 +15,8 @@ use parry3d::math::{Pose as PPose, Vec3 as PVec3};
 use parry3d::shape::SharedShape;
 use parry3d::transformation::vhacd::{VHACD, VHACDParameters};
 
-use crate::error::SceneError;
+use crate::cancel::Cancel;
+use crate::error::{SceneError, SpotsError};
 use crate::math::{DQuat, DVec3, Pose, quat_from_rpy_deg, quat_from_wxyz};
 use crate::scene::{Geometry, MeshCollision, PoseSpec};
 
@@ -229,6 +230,39 @@ pub fn convex_parts(
     base_dir: &Path,
     cache: &mut MeshCache,
 ) -> Result<Vec<ConvexPart>, SceneError> {
+    convex_parts_cancellable(g, field, base_dir, cache, Cancel::NONE)
+        .map_err(crate::cancel::scene_only)
+}
+
+/// Why building a mesh's parts stopped: what is wrong with the mesh, or a cancel.
+enum Stop {
+    Bad(String),
+    Cancelled,
+}
+
+impl Stop {
+    /// As a run's error, a bad mesh naming `field`.
+    fn at(self, field: String) -> SpotsError {
+        match self {
+            Stop::Bad(m) => SceneError::new(field, m).into(),
+            Stop::Cancelled => SpotsError::Cancelled,
+        }
+    }
+}
+
+/// [`convex_parts`], asking `cancel` between parts, links and the steps of each mesh's hulls
+/// or decomposition.
+///
+/// # Errors
+/// As [`convex_parts`], and [`SpotsError::Cancelled`] once `cancel` is set.
+pub fn convex_parts_cancellable(
+    g: &Geometry,
+    field: &str,
+    base_dir: &Path,
+    cache: &mut MeshCache,
+    cancel: Cancel<'_>,
+) -> Result<Vec<ConvexPart>, SpotsError> {
+    cancel.check()?;
     let prim = |shape| {
         Ok(vec![ConvexPart {
             pose: Pose::IDENTITY,
@@ -260,14 +294,15 @@ pub fn convex_parts(
                 // Inline: checked by `load::validate_geometry`; nothing to cache.
                 let verts: Vec<DVec3> = v.iter().map(|p| DVec3::from_array(*p) * scale).collect();
                 let (verts, tris) = crate::mesh::weld(&verts, f);
-                return mesh_parts(verts, tris, collision, "inline mesh")
-                    .map_err(|m| SceneError::new(format!("{field}.vertices"), m));
+                return mesh_parts(verts, tris, collision, "inline mesh", cancel)
+                    .map_err(|s| s.at(format!("{field}.vertices")));
             }
             let Some(file) = file else {
                 return Err(SceneError::new(
                     format!("{field}.file"),
                     "a mesh needs `file`, or `vertices` and `faces`",
-                ));
+                )
+                .into());
             };
             let path = base_dir.join(file);
             let key = (path.clone(), format!("{scale:?}{collision:?}"));
@@ -275,8 +310,12 @@ pub fn convex_parts(
                 return Ok(p.clone());
             }
             let parts = read_mesh(&path, scale)
-                .and_then(|(v, t)| mesh_parts(v, t, collision, &path.display().to_string()))
-                .map_err(|m| SceneError::new(format!("{field}.file"), m))?;
+                .map_err(Stop::Bad)
+                .and_then(|(v, t)| {
+                    cancel.check().map_err(|_| Stop::Cancelled)?;
+                    mesh_parts(v, t, collision, &path.display().to_string(), cancel)
+                })
+                .map_err(|s| s.at(format!("{field}.file")))?;
             cache.meshes.insert(key, parts.clone());
             Ok(parts)
         }
@@ -284,11 +323,12 @@ pub fn convex_parts(
             let mut out = Vec::new();
             for (i, p) in parts.iter().enumerate() {
                 let pose = pose_from_spec(&p.pose);
-                let sub = convex_parts(
+                let sub = convex_parts_cancellable(
                     &p.geometry,
                     &format!("{field}.parts[{i}].geometry"),
                     base_dir,
                     cache,
+                    cancel,
                 )?;
                 out.extend(sub.into_iter().map(|c| ConvexPart {
                     pose: pose.mul(&c.pose),
@@ -308,12 +348,13 @@ pub fn convex_parts(
                 package_dirs: &dirs,
                 joint_positions,
             };
-            urdf_parts(&urdf, field, cache)
+            urdf_parts(&urdf, field, cache, cancel)
         }
         Geometry::MjcfBody { .. } => Err(SceneError::new(
             field,
             "`mjcf_body` geometry is read from the MJCF environment by the physics backend",
-        )),
+        )
+        .into()),
     }
 }
 
@@ -371,13 +412,15 @@ pub(crate) const SIMPLIFY: &str = "Simplify it for collision first (trimesh: \
     Quadric Edge Collapse), or give its convex parts as a `compound`";
 
 /// The convex parts of a triangle mesh (already scaled): one hull, or VHACD's parts.
-/// `what` names the mesh in errors (its path, or "inline mesh").
+/// `what` names the mesh in errors (its path, or "inline mesh"). `cancel` is asked between
+/// hulls, and while VHACD runs ([`decompose`]).
 fn mesh_parts(
     verts: Vec<DVec3>,
     tris: Vec<[u32; 3]>,
     collision: &MeshCollision,
     what: &str,
-) -> Result<Vec<ConvexPart>, String> {
+    cancel: Cancel<'_>,
+) -> Result<Vec<ConvexPart>, Stop> {
     let hulls: Vec<Vec<DVec3>> = match collision {
         MeshCollision::ConvexHull => vec![verts],
         MeshCollision::Decompose {
@@ -392,16 +435,11 @@ fn mesh_parts(
                 max_convex_hulls: *max_parts,
                 ..VHACDParameters::default()
             };
-            // parry's VHACD can panic on some inputs (an unwrap in its clipping-plane search);
-            // that is this mesh's error, not a crash.
-            let hulls = crate::caught::catch(|| {
-                VHACD::decompose(&params, &pv, &tris, true).compute_exact_convex_hulls(&pv, &tris)
-            })
-            .map_err(|_| {
-                format!(
+            let hulls = decompose(params, pv, tris, cancel)?.ok_or_else(|| {
+                Stop::Bad(format!(
                     "{what}: convex decomposition failed inside parry's VHACD; try another \
                      `resolution` or `concavity`"
-                )
+                ))
             })?;
             hulls
                 .into_iter()
@@ -415,6 +453,9 @@ fn mesh_parts(
     };
     let mut parts = Vec::new();
     for pts in hulls {
+        if cancel.is_set() {
+            return Err(Stop::Cancelled);
+        }
         let part = ConvexPart {
             pose: Pose::IDENTITY,
             shape: ConvexShape::Hull {
@@ -428,11 +469,67 @@ fn mesh_parts(
         }
     }
     if parts.is_empty() {
-        return Err(format!(
+        return Err(Stop::Bad(format!(
             "{what}: mesh is degenerate (flat or empty); no convex part could be built"
-        ));
+        )));
     }
     Ok(parts)
+}
+
+/// A VHACD decomposition's hulls (vertices and triangles); `None` when parry's VHACD panicked
+/// (it can, on some inputs: an unwrap in its clipping-plane search; that is the mesh's error,
+/// not a crash).
+type Hulls = Vec<(Vec<PVec3>, Vec<[u32; 3]>)>;
+
+/// How often a decomposition running on its own thread is asked whether it was cancelled.
+const CANCEL_POLL: std::time::Duration = std::time::Duration::from_millis(10);
+
+/// Runs parry's VHACD (voxelization, decomposition, exact hulls): on this thread when there
+/// is no cancel flag; with one, on a thread of its own, polling the flag meanwhile.
+///
+/// parry 0.31's VHACD is one call with no hook to stop it (its stages below
+/// `VHACD::from_voxels` are private), and a high `resolution` keeps it busy for tens of
+/// seconds. So a cancel returns at once (within [`CANCEL_POLL`]) but cannot stop that thread:
+/// it runs to its end in the background, its result dropped, holding its core and the
+/// mesh's voxels until then. The query is freed, not the CPU.
+fn decompose(
+    params: VHACDParameters,
+    pv: Vec<PVec3>,
+    tris: Vec<[u32; 3]>,
+    cancel: Cancel<'_>,
+) -> Result<Option<Hulls>, Stop> {
+    let run = move || {
+        crate::caught::catch(|| {
+            VHACD::decompose(&params, &pv, &tris, true).compute_exact_convex_hulls(&pv, &tris)
+        })
+        .ok()
+    };
+    if !cancel.is_armed() {
+        return Ok(run());
+    }
+    if cancel.is_set() {
+        return Err(Stop::Cancelled);
+    }
+    let (tx, rx) = std::sync::mpsc::sync_channel(1);
+    std::thread::Builder::new()
+        .name("spots-vhacd".into())
+        .spawn(move || {
+            // The receiver is gone when the query was cancelled: nothing to tell.
+            let _ = tx.send(run());
+        })
+        .map_err(|e| Stop::Bad(format!("cannot start the decomposition's thread: {e}")))?;
+    loop {
+        match rx.recv_timeout(CANCEL_POLL) {
+            Ok(hulls) => return Ok(hulls),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if cancel.is_set() {
+                    return Err(Stop::Cancelled);
+                }
+            }
+            // The thread ended without a result: a panic `catch` could not hold.
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return Ok(None),
+        }
+    }
 }
 
 /// A URDF to turn into parts: its file, where its `package://` meshes may be, and the
@@ -447,9 +544,10 @@ fn urdf_parts(
     src: &UrdfSource<'_>,
     field: &str,
     cache: &mut MeshCache,
-) -> Result<Vec<ConvexPart>, SceneError> {
+    cancel: Cancel<'_>,
+) -> Result<Vec<ConvexPart>, SpotsError> {
     let path = src.path;
-    let ferr = |m: String| SceneError::new(format!("{field}.file"), m);
+    let ferr = |m: String| SpotsError::from(SceneError::new(format!("{field}.file"), m));
     let size = std::fs::metadata(path)
         .map_err(|e| ferr(format!("{}: cannot read URDF: {e}", path.display())))?
         .len();
@@ -504,6 +602,7 @@ fn urdf_parts(
     let mut out = Vec::new();
     let mut roots = BTreeMap::new();
     for l in &robot.links {
+        cancel.check()?;
         let Some(lp) = link_pose.get(l.name.as_str()).copied() else {
             return Err(ferr(format!(
                 "link {:?} is not connected to the root",
@@ -544,7 +643,13 @@ fn urdf_parts(
                 dir,
             )
             .map_err(in_urdf)?;
-            let sub = convex_parts(&g, &format!("{field}(link {})", l.name), dir, cache)?;
+            let sub = convex_parts_cancellable(
+                &g,
+                &format!("{field}(link {})", l.name),
+                dir,
+                cache,
+                cancel,
+            )?;
             out.extend(sub.into_iter().map(|p| ConvexPart {
                 pose: pose.mul(&p.pose),
                 shape: p.shape,

@@ -17,6 +17,7 @@
 //! unless asked ([`output::write_atomic`]).
 
 mod bounded;
+pub mod cancel;
 pub mod candidates;
 pub mod caught;
 pub mod confine;

@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::cancel::Cancel;
 use crate::candidates::{self, Candidate, Placement};
 use crate::density::WeightedKde;
 use crate::error::SpotsError;
@@ -44,7 +45,10 @@ pub struct VerifyOptions {
     /// `Some(false)` runs coarse to fine.
     pub exhaustive: Option<bool>,
     /// Set it (from another thread, or a signal handler) to stop the run: the rollouts
-    /// stop within one rollout per worker and `verify` returns [`SpotsError::Cancelled`].
+    /// stop within one rollout per worker, the preparation (bodies, hulls, decompositions,
+    /// resting orientations, ray-cast supports, candidates, placements) between its steps,
+    /// and `verify` returns [`SpotsError::Cancelled`]. A running VHACD decomposition is left
+    /// to finish on its own thread ([`crate::cancel`]).
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
@@ -222,10 +226,13 @@ pub fn verify_observed(
     prepared: &dyn Fn(&PreparedScene),
 ) -> Result<VerifyRun, SpotsError> {
     let t0 = Instant::now();
+    let cancel = Cancel::new(opts.cancel.as_deref());
     let query = Query::prepare(src, backend, opts)?;
+    cancel.check()?;
     prepared(&query.scene);
     // Reasoning first: a reasoner that cannot run fails the query before the physics.
     let (reasoning, reasonable) = in_file(reason(src, &query.scene, opts), src)?;
+    cancel.check()?;
     let tr = Instant::now();
     let rollouts = in_file(
         query.search(reasonable.as_ref(), progress, opts.cancel.as_deref()),
@@ -316,12 +323,15 @@ impl Query {
         backend: &dyn PhysicsBackend,
         opts: &VerifyOptions,
     ) -> Result<Self, SpotsError> {
+        let cancel = Cancel::new(opts.cancel.as_deref());
         let params = resolve_params(&src.scene.params, opts)?;
-        let mut scene = PreparedScene::with_backend(src, backend)?;
+        let mut scene = PreparedScene::with_backend_cancellable(src, backend, cancel)?;
         scene.params = params.clone();
-        let cands = candidates::generate(&scene, &src.scene.candidates)?;
+        let cands = candidates::generate_cancellable(&scene, &src.scene.candidates, cancel)?;
         recorded_poses_fit(cands.len(), &params)?;
+        cancel.check()?;
         let world = backend.build_world(&scene)?;
+        cancel.check()?;
         Ok(Self {
             src: src.clone(),
             params,
@@ -368,10 +378,13 @@ impl Query {
         progress: &(dyn Fn(ProgressEvent) + Sync),
         cancel: Option<&std::sync::atomic::AtomicBool>,
     ) -> Result<Vec<Rollout>, SpotsError> {
+        let stop = Cancel::new(cancel);
+        // `None` (a cancel) stops the collect.
         let placements: Vec<Placement> = indices
             .par_iter()
-            .map(|&i| candidates::place(&self.scene, &self.cands[i]))
-            .collect();
+            .map(|&i| (!stop.is_set()).then(|| candidates::place(&self.scene, &self.cands[i])))
+            .collect::<Option<_>>()
+            .ok_or(SpotsError::Cancelled)?;
         progress(ProgressEvent::Candidates(indices.len()));
         self.simulate(indices, &placements, 1, progress, cancel)
     }
@@ -433,11 +446,13 @@ impl Query {
             let all: Vec<usize> = (0..n).collect();
             return self.rollouts(&all, progress, cancel);
         }
+        let stop = Cancel::new(cancel);
         let placements: Vec<Placement> = self
             .cands
             .par_iter()
-            .map(|c| candidates::place(&self.scene, c))
-            .collect();
+            .map(|c| (!stop.is_set()).then(|| candidates::place(&self.scene, c)))
+            .collect::<Option<_>>()
+            .ok_or(SpotsError::Cancelled)?;
         let mut rollouts: Vec<Rollout> = placements
             .iter()
             .map(|p| {

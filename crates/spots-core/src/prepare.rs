@@ -10,10 +10,11 @@ use std::path::PathBuf;
 use parry3d::math::Pose as PPose;
 use parry3d::shape::SharedShape;
 
-use crate::error::SceneError;
+use crate::cancel::{Cancel, scene_only};
+use crate::error::{SceneError, SpotsError};
 use crate::geometry::{
-    ConvexPart, MassProps, MeshCache, convex_parts, mass_props, parry_compound, pose_from_spec,
-    rotation_from, to_ppose,
+    ConvexPart, MassProps, MeshCache, convex_parts_cancellable, mass_props, parry_compound,
+    pose_from_spec, rotation_from, to_ppose,
 };
 use crate::load::SceneSource;
 use crate::math::{DQuat, DVec3, Pose};
@@ -107,7 +108,7 @@ impl PreparedScene {
     /// Mesh and URDF problems, loose objects that start interpenetrating, and MJCF
     /// environments (they need a backend to read them: [`PreparedScene::with_backend`]).
     pub fn new(src: &SceneSource) -> Result<Self, SceneError> {
-        Self::build(src, None)
+        Self::build(src, None, Cancel::NONE).map_err(scene_only)
     }
 
     /// Like [`PreparedScene::new`], with `backend` reading an MJCF environment
@@ -119,10 +120,28 @@ impl PreparedScene {
         src: &SceneSource,
         backend: &dyn PhysicsBackend,
     ) -> Result<Self, SceneError> {
-        Self::build(src, Some(backend))
+        Self::build(src, Some(backend), Cancel::NONE).map_err(scene_only)
     }
 
-    fn build(src: &SceneSource, backend: Option<&dyn PhysicsBackend>) -> Result<Self, SceneError> {
+    /// [`PreparedScene::with_backend`] that asks `cancel` between bodies, parts and the steps
+    /// of each (hulls, decompositions, the resting orientations, the overlap checks).
+    ///
+    /// # Errors
+    /// As [`PreparedScene::with_backend`] (as [`SpotsError::Scene`]), and
+    /// [`SpotsError::Cancelled`] once `cancel` is set.
+    pub fn with_backend_cancellable(
+        src: &SceneSource,
+        backend: &dyn PhysicsBackend,
+        cancel: Cancel<'_>,
+    ) -> Result<Self, SpotsError> {
+        Self::build(src, Some(backend), cancel)
+    }
+
+    fn build(
+        src: &SceneSource,
+        backend: Option<&dyn PhysicsBackend>,
+        cancel: Cancel<'_>,
+    ) -> Result<Self, SpotsError> {
         let scene = &src.scene;
         let mut cache = MeshCache::default();
         let mut fixed = Vec::new();
@@ -135,7 +154,13 @@ impl PreparedScene {
         let own_target = match &t.geometry {
             Geometry::MjcfBody { .. } => None,
             g => {
-                let tparts = convex_parts(g, "target.geometry", &src.base_dir, &mut cache)?;
+                let tparts = convex_parts_cancellable(
+                    g,
+                    "target.geometry",
+                    &src.base_dir,
+                    &mut cache,
+                    cancel,
+                )?;
                 Some(Body {
                     name: t.name.clone(),
                     label: t.label.clone(),
@@ -161,12 +186,14 @@ impl PreparedScene {
                 return Err(SceneError::new(
                     "mjcf",
                     "an MJCF environment needs a backend that reads MJCF: use the mujoco backend",
-                ));
+                )
+                .into());
             };
             let in_scene = |e: SceneError| match &src.file {
                 Some(f) => e.in_file(f),
                 None => e,
             };
+            cancel.check()?;
             let import = backend
                 .import_mjcf(&MjcfRequest {
                     file: &file,
@@ -189,7 +216,8 @@ impl PreparedScene {
                 return Err(SceneError::new(
                     "target.geometry.body",
                     "the backend did not return the target body",
-                ));
+                )
+                .into());
             }
             mjcf = Some(MjcfSource {
                 file,
@@ -199,12 +227,14 @@ impl PreparedScene {
             });
         }
         for (i, o) in scene.objects.iter().enumerate() {
+            cancel.check()?;
             let f = format!("objects[{i}]");
-            let parts = convex_parts(
+            let parts = convex_parts_cancellable(
                 &o.geometry,
                 &format!("{f}.geometry"),
                 &src.base_dir,
                 &mut cache,
+                cancel,
             )?;
             let body = Body {
                 name: o.name.clone(),
@@ -238,7 +268,8 @@ impl PreparedScene {
                     "target.geometry",
                     "the target is a body of an MJCF file, but the scene has no `mjcf` \
                      environment",
-                ));
+                )
+                .into());
             }
         };
         let orientations = match &t.orientations {
@@ -253,9 +284,11 @@ impl PreparedScene {
                 })
                 .collect(),
             Orientations::Computed(OrientationRule::Stable) => {
+                cancel.check()?;
                 stable_orientations(&target, t.stable.unwrap_or_default())?
             }
         };
+        cancel.check()?;
 
         let mut static_parts = Vec::new();
         let mut static_owner = Vec::new();
@@ -280,7 +313,8 @@ impl PreparedScene {
                     "objects",
                     "the scene needs at least one fixed object to place the target on",
                 ),
-            });
+            }
+            .into());
         }
         let static_shape = SharedShape::compound(static_parts);
         let loose_shapes: Vec<(PPose, SharedShape)> = loose
@@ -289,12 +323,14 @@ impl PreparedScene {
             .collect();
         // Physics honesty: loose objects must not start inside the environment or each other.
         for (k, (pose, shape)) in loose_shapes.iter().enumerate() {
+            cancel.check()?;
             let (field, name) = &loose_names[k];
             if penetrates(pose, shape, &PPose::IDENTITY, &static_shape) {
                 return Err(SceneError::new(
                     field.clone(),
                     format!("loose object {name:?} starts interpenetrating the fixed environment"),
-                ));
+                )
+                .into());
             }
             for (pose2, shape2) in loose_shapes.iter().skip(k + 1) {
                 if penetrates(pose, shape, pose2, shape2) {
@@ -303,7 +339,8 @@ impl PreparedScene {
                         format!(
                             "loose object {name:?} starts interpenetrating another loose object"
                         ),
-                    ));
+                    )
+                    .into());
                 }
             }
         }
