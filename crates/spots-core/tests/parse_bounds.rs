@@ -348,3 +348,118 @@ fn the_hand_written_geometry_parse_keeps_the_schema() {
     let diff = now.lines().zip(doc.lines()).find(|(a, b)| a != b);
     assert!(diff.is_none() && now == doc, "the schema changed: {diff:?}");
 }
+
+/// The geometry as serde's derive read it before `bounded` (internally tagged, buffered).
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum DerivedGeometry {
+    Box {
+        size: [f64; 3],
+    },
+    Sphere {
+        radius: f64,
+    },
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    Capsule {
+        radius: f64,
+        length: f64,
+    },
+    Mesh {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        file: Option<std::path::PathBuf>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        vertices: Option<Vec<[f64; 3]>>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        faces: Option<Vec<[u32; 3]>>,
+        #[serde(default = "unit")]
+        scale: [f64; 3],
+        #[serde(default)]
+        collision: spots_core::scene::MeshCollision,
+    },
+    Compound {
+        parts: Vec<DerivedPart>,
+    },
+    Urdf {
+        file: std::path::PathBuf,
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        package_dirs: Vec<std::path::PathBuf>,
+        #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+        joint_positions: std::collections::BTreeMap<String, f64>,
+    },
+    MjcfBody {
+        body: String,
+    },
+}
+
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+struct DerivedPart {
+    #[serde(default)]
+    pose: spots_core::scene::PoseSpec,
+    geometry: DerivedGeometry,
+}
+
+fn unit() -> [f64; 3] {
+    [1.0; 3]
+}
+
+/// Every `geometry` value anywhere in `v`.
+fn geometries<'a>(v: &'a Value, out: &mut Vec<&'a Value>) {
+    match v {
+        Value::Object(m) => {
+            if let Some(g) = m.get("geometry") {
+                out.push(g);
+            }
+            m.values().for_each(|x| geometries(x, out));
+        }
+        Value::Array(a) => a.iter().for_each(|x| geometries(x, out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn shipped_scenes_read_as_serde_derive_read_them() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut checked = 0;
+    for dir in ["assets/scenes", "tests/scenes"] {
+        let Ok(entries) = std::fs::read_dir(root.join(dir)) else {
+            continue;
+        };
+        for e in entries.filter_map(Result::ok) {
+            let path = e.path();
+            if path.extension().is_none_or(|x| x != "json") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).expect("scene");
+            let Ok(v) = serde_json::from_str::<Value>(&text) else {
+                continue;
+            };
+            let mut gs = Vec::new();
+            geometries(&v, &mut gs);
+            for g in gs {
+                let derived = serde_json::from_value::<DerivedGeometry>(g.clone());
+                let ours = serde_json::from_value::<spots_core::scene::Geometry>(g.clone());
+                match (derived, ours) {
+                    (Ok(d), Ok(o)) => assert_eq!(
+                        serde_json::to_value(&d).expect("json"),
+                        serde_json::to_value(&o).expect("json"),
+                        "{}",
+                        path.display()
+                    ),
+                    (Err(_), Err(_)) => {}
+                    (d, o) => panic!(
+                        "{}: derive {:?}, ours {:?}",
+                        path.display(),
+                        d.err(),
+                        o.err()
+                    ),
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 20, "only {checked} geometries");
+}
