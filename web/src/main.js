@@ -454,7 +454,7 @@ function showUnits(result) {
   }
   ui.units.replaceChildren(
     el('strong', { textContent: 'Ranked by density' }),
-    ' (1/m³), highest first · margin 0 to 1 (1: did not move, 0: at a limit)',
+    ' (1/m³), highest first; margin 0 to 1 (1: did not move, 0: at a limit).',
   );
 }
 
@@ -466,8 +466,8 @@ function meanings(result) {
     { className: 'meanings' },
     el('span', { className: 'hint', textContent: 'Hover a pose for its details. What its numbers mean:' }),
     definitions([
-      ['margin', marginMeaning(result)],
-      ['density', DENSITY_MEANING],
+      ['margin', marginMeaning(result).replace(/^margin = /, '')],
+      ['density', DENSITY_MEANING.replace(/^density \(1\/m³\): /, 'in 1/m³: ')],
       ['reasonableness', "r_r: 1 within the receptacle radius of the receptacle the reasoner chose, else 0"],
       ['weight', `a candidate's weight in the density: ${beta}·r_s + (1 − ${beta})·r_r`],
     ]),
@@ -513,35 +513,38 @@ function showWhy(result) {
     }),
   );
   const table = el('table', { className: 'ends' });
-  const ends = Object.entries(s.ends || {}).filter(([, n]) => n > 0);
-  ends.sort((a, b) => b[1] - a[1]);
-  for (const [end, n] of ends) {
-    const [label, meaning] = reasons[end] || [end, ''];
-    const stable = end === 'at_rest' || end === 'horizon';
+  const row = (end, n, label, meaning, kind) => {
     const tr = el(
       'tr',
-      { className: stable ? 'stable' : 'rejected' },
+      { className: kind },
       el('td', { className: 'n', textContent: String(n) }),
       el('td', { className: 'reason', textContent: label }),
       el('td', { className: 'meaning', textContent: meaning }),
     );
     tr.dataset.end = end;
-    table.append(tr);
+    return tr;
+  };
+  // The rejected first (most first), then those dropped at confirmation, the stable, and
+  // last those coarse to fine did not simulate.
+  const kindOf = (end) => (end === 'at_rest' || end === 'horizon' ? 'stable' : end === 'skipped' ? 'skipped' : 'rejected');
+  const order = { rejected: 0, stable: 1, skipped: 2 };
+  const ends = Object.entries(s.ends || {}).filter(([, n]) => n > 0);
+  ends.sort((a, b) => order[kindOf(a[0])] - order[kindOf(b[0])] || b[1] - a[1]);
+  const dropped = s.dropped
+    ? row(
+        'dropped',
+        s.dropped,
+        'dropped',
+        `stable, drawn, but failed one of its ${confirmations ?? ''} confirmation rollouts (harder kicks)`,
+        'rejected',
+      )
+    : null;
+  for (const [end, n] of ends) {
+    if (dropped && !dropped.parentNode && kindOf(end) !== 'rejected') table.append(dropped);
+    const [label, meaning] = reasons[end] || [end, ''];
+    table.append(row(end, n, label, meaning, kindOf(end)));
   }
-  if (s.dropped) {
-    const tr = el(
-      'tr',
-      { className: 'rejected' },
-      el('td', { className: 'n', textContent: String(s.dropped) }),
-      el('td', { className: 'reason', textContent: 'dropped' }),
-      el('td', {
-        className: 'meaning',
-        textContent: `stable, drawn, but failed one of its ${confirmations ?? ''} confirmation rollouts (harder kicks)`,
-      }),
-    );
-    tr.dataset.end = 'dropped';
-    table.append(tr);
-  }
+  if (dropped && !dropped.parentNode) table.append(dropped);
   lines.push(table);
   const loading = el('div', { className: 'hint tested-status' });
   loading.id = 'tested-status';
@@ -1470,8 +1473,8 @@ function drawResult3d(result) {
       // No pose (no stable placement): the whole scene.
       box.union(boxOf(bodiesGroup));
     } else {
-      // The poses and the receptacles around them (not the whole table).
-      box.expandByScalar(0.08);
+      // The poses and what is around them (not the whole table).
+      box.expandByScalar(0.1);
     }
     frame(box, separatingDirection(ghosts.map((g) => g.points)) || FRONT_LEFT);
   }
