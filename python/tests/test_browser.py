@@ -498,6 +498,30 @@ def test_deleted_proposal_is_cleared(server: str, driver: WebDriver) -> None:
             failed(driver, "operator-deleted.png")
 
 
+def test_tested_candidates_in_pages(server: str, driver: WebDriver) -> None:
+    """Over 10,000 tested candidates (the state no longer carries them): the page reads them
+    all, page by page, and draws every simulated one."""
+    station = spots.Client(server, timeout=30.0)
+    scene = small_scene()
+    scene["candidates"]["grid"]["spacing"] = 0.008  # 101 x 101 candidates
+    proposal = station.propose(scene, samples=3)
+    state = proposal.wait(timeout=120.0)
+    assert state["status"] == "done", state.get("error")
+    stats = state["result"]["stats"]
+    assert stats["tested"] > 10000, stats["tested"]
+    passed = False
+    try:
+        open_page(driver, server, proposal, state["revision"])
+        wait_until("every page", lambda: page_state(driver).get("tested") == str(stats["tested"]))
+        tested = fetch_tested(server, proposal.id)
+        drawn = sum(1 for t in tested if t["start"] and t["end"] != "skipped")
+        assert page_state(driver)["points"] == str(drawn)
+        passed = True
+    finally:
+        if not passed:
+            failed(driver, "operator-pages.png")
+
+
 def selected(driver: WebDriver) -> int | None:
     s = page_state(driver).get("selected", "")
     return int(s) if s else None
