@@ -63,6 +63,9 @@ TEST_DEPS=(
     # install-deps.sh). Not 4.52.0: it needs certifi>=2026.10.23, which the package
     # index does not have (its newest is 2026.10.19.post1).
     "selenium==4.51.0"
+    # The operator station's OpenAPI contract, checked against the running server
+    # (scripts/schemathesis.sh).
+    "schemathesis==4.32.5"
 )
 
 if [ ! -x "$VENV/bin/python" ]; then

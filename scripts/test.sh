@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every check and test: formatting, clippy (the whole workspace, spots-py included),
 # the Rust workspace (release profile: rollouts are slow in debug), the wheels installed
-# into a fresh venv (scripts/test-wheel.sh) and the Python package. Installs what the tests need first (idempotent).
+# into a fresh venv (scripts/test-wheel.sh), schemathesis against the operator station
+# (scripts/schemathesis.sh) and the Python package. Installs what the tests need first (idempotent).
 #
 #   bash scripts/test.sh
 set -euo pipefail
@@ -13,4 +14,6 @@ cargo test --release --workspace --exclude spots-py
 bash scripts/build-python.sh
 # The built wheels in a fresh venv outside the checkout (embedded reasoner, rapier and mujoco).
 bash scripts/test-wheel.sh
+# The operator station's OpenAPI document against the running server (schemathesis, seeded).
+bash scripts/schemathesis.sh
 .venv/bin/python -m pytest python/tests -q

@@ -5,6 +5,57 @@ use serde::{Deserialize, Serialize};
 #[cfg(feature = "openapi")]
 use utoipa::ToSchema;
 
+/// Readers of a struct from a JSON object only: serde's derive also takes an array of the
+/// fields in order (`"options": [null, null]`), which the API refuses as the OpenAPI
+/// document says (use with `#[serde(deserialize_with = ...)]`, or [`object_only::Object`]).
+pub mod object_only {
+    use std::marker::PhantomData;
+
+    use serde::de::{Deserialize, Deserializer, MapAccess, Visitor};
+
+    /// `T`, read from a JSON object only.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct Object<T>(pub T);
+
+    struct V<T>(PhantomData<T>);
+
+    impl<'de, T: Deserialize<'de>> Visitor<'de> for V<T> {
+        type Value = T;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a JSON object")
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            T::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+
+    impl<'de, T: Deserialize<'de>> Deserialize<'de> for Object<T> {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            d.deserialize_map(V(PhantomData)).map(Object)
+        }
+    }
+
+    /// A field of type `T`, read from a JSON object only.
+    ///
+    /// # Errors
+    /// Anything but an object, or what `T` refuses.
+    pub fn only<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<T, D::Error> {
+        Object::<T>::deserialize(d).map(|o| o.0)
+    }
+
+    /// A field of type `Option<T>`: `null`, or a JSON object.
+    ///
+    /// # Errors
+    /// Anything but `null` or an object, or what `T` refuses.
+    pub fn optional<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Option<T>, D::Error> {
+        Option::<Object<T>>::deserialize(d).map(|o| o.map(|o| o.0))
+    }
+}
+
 /// `POST /v1/proposals`: a scene (format v1, inline) and optional overrides.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(ToSchema))]
@@ -14,7 +65,7 @@ pub struct ProposalRequest {
     #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub scene: serde_json::Value,
     /// Overrides of the scene's parameters.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object_only::only")]
     pub options: ProposalOptions,
 }
 
@@ -186,7 +237,11 @@ pub struct ChoiceRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub index: Option<usize>,
     /// A pose of the operator's own, verified before it is accepted.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "object_only::optional"
+    )]
     pub pose: Option<PoseIn>,
     /// The state's `revision` the chooser saw: when given and the state has changed since
     /// (a re-ranking from another tab), the choice is refused with 409.

@@ -60,22 +60,43 @@ fn extra_permit(state: &AppState) -> Result<tokio::sync::OwnedSemaphorePermit, A
     })
 }
 
-/// The body as bytes; over `--max-body` is 413.
-fn body(b: Result<Bytes, BytesRejection>, state: &AppState) -> Result<Bytes, ApiError> {
-    b.map_err(|r| {
-        if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::too_large(state.config.max_body)
-        } else {
-            ApiError::bad_input("(body)", r.body_text())
+/// A request's body, which must be `Content-Type: application/json` (415 otherwise); over
+/// `--max-body` is 413.
+pub(crate) struct JsonBody(Bytes);
+
+impl axum::extract::FromRequest<Arc<AppState>> for JsonBody {
+    type Rejection = ApiError;
+
+    async fn from_request(
+        req: axum::extract::Request,
+        state: &Arc<AppState>,
+    ) -> Result<Self, ApiError> {
+        if !crate::guard::is_json(req.headers()) {
+            let got = req
+                .headers()
+                .get(axum::http::header::CONTENT_TYPE)
+                .and_then(|v| v.to_str().ok());
+            return Err(ApiError::unsupported_media(got));
         }
-    })
+        let b: Result<Bytes, BytesRejection> = Bytes::from_request(req, state).await;
+        b.map(Self).map_err(|r| {
+            if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                ApiError::too_large(state.config.max_body)
+            } else {
+                ApiError::bad_input("(body)", r.body_text())
+            }
+        })
+    }
 }
 
-/// Parses a JSON body strictly (unknown fields, duplicate keys), naming the field.
+/// Parses a JSON body strictly (an object, no unknown fields, no duplicate keys), naming
+/// the field.
 fn parse<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     let text = std::str::from_utf8(bytes)
         .map_err(|_| ApiError::bad_input("(body)", "is not UTF-8 text"))?;
-    spots_core::load::parse_json(text).map_err(|e| {
+    let parsed: Result<spots_client::object_only::Object<T>, _> =
+        spots_core::load::parse_json(text);
+    parsed.map(|o| o.0).map_err(|e| {
         let field = if e.field.starts_with('(') {
             "(body)".to_owned()
         } else {
@@ -127,7 +148,7 @@ pub(crate) async fn list(State(state): Shared) -> Json<ProposalList> {
 #[serde(deny_unknown_fields)]
 pub(crate) struct ProposalIn {
     scene: Box<serde_json::value::RawValue>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "spots_client::object_only::only")]
     options: spots_client::ProposalOptions,
 }
 
@@ -243,7 +264,7 @@ fn make_proposal(state: &AppState, req: ProposalIn) -> Result<Proposal, ApiError
 /// `POST /v1/proposals`.
 pub(crate) async fn propose(
     State(state): Shared,
-    b: Result<Bytes, BytesRejection>,
+    JsonBody(bytes): JsonBody,
 ) -> Result<(StatusCode, Json<Created>), ApiError> {
     // A full queue is refused before the scene is parsed (the queue decides again below).
     if state.queued.load(Ordering::SeqCst) >= state.config.queue
@@ -257,7 +278,6 @@ pub(crate) async fn propose(
             state.retry_after(),
         ));
     }
-    let bytes = body(b, &state)?;
     let req: ProposalIn = parse(&bytes)?;
     // Parsing and validating a scene may read its meshes: off the async threads.
     let st = Arc::clone(&state);
@@ -394,10 +414,10 @@ fn finished_run(p: &Proposal) -> Result<Arc<spots_core::VerifyRun>, ApiError> {
 pub(crate) async fn instruct(
     State(state): Shared,
     Path(id): Path<String>,
-    b: Result<Bytes, BytesRejection>,
+    JsonBody(bytes): JsonBody,
 ) -> Result<Json<ProposalState>, ApiError> {
     let p = state.get(&id)?;
-    let req: InstructionRequest = parse(&body(b, &state)?)?;
+    let req: InstructionRequest = parse(&bytes)?;
     if req.instruction.chars().count() > limits::MAX_INSTRUCTION {
         return Err(ApiError::bad_input(
             "instruction",
@@ -430,7 +450,15 @@ pub(crate) async fn instruct(
             .install(|| {
                 spots_core::pipeline::rerank(&run, &pp.src, backend.as_ref(), chooser, &text)
             })
-            .map_err(|e| ApiError::of(&e))
+            .map_err(|e| match e {
+                // The instruction is fine; the proposal's scene is what cannot be re-ranked
+                // (no receptacles, say): a conflict with the proposal, not bad input.
+                spots_core::SpotsError::Scene(s) => ApiError::conflict(format!(
+                    "this proposal cannot be re-ranked: scene.{}: {}",
+                    s.field, s.message
+                )),
+                e => ApiError::of(&e),
+            })
             .map(|r| (run, r))
     })
     .await
@@ -473,10 +501,10 @@ fn receptacle(
 pub(crate) async fn choose(
     State(state): Shared,
     Path(id): Path<String>,
-    b: Result<Bytes, BytesRejection>,
+    JsonBody(bytes): JsonBody,
 ) -> Result<Json<Choice>, ApiError> {
     let p = state.get(&id)?;
-    let req: ChoiceRequest = parse(&body(b, &state)?)?;
+    let req: ChoiceRequest = parse(&bytes)?;
     let _busy = p.busy.lock().await;
     let run = finished_run(&p)?;
     {
@@ -670,6 +698,16 @@ pub(crate) async fn tested(
             format!("{limit} is out of range 1 to {}", limits::MAX_TESTED_PAGE),
         ));
     }
+    let offset = q.offset.unwrap_or(0);
+    if offset > spots_core::limits::MAX_CANDIDATES {
+        return Err(ApiError::bad_input(
+            "offset",
+            format!(
+                "{offset} is past the most candidates a query has ({})",
+                spots_core::limits::MAX_CANDIDATES
+            ),
+        ));
+    }
     let p = state.get(&id)?;
     let (run, revision) = {
         let i = lock(&p.inner);
@@ -679,7 +717,7 @@ pub(crate) async fn tested(
         }
     };
     let all = &run.result.tested;
-    let offset = q.offset.unwrap_or(0).min(all.len());
+    let offset = offset.min(all.len());
     let end = offset.saturating_add(limit).min(all.len());
     let page = TestedOut {
         revision,

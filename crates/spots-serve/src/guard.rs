@@ -5,15 +5,17 @@
 //! - under `/v1`, it comes from this server's own page or from a client that is not a
 //!   browser: an `Origin` other than the server's own, or `Sec-Fetch-Site` `cross-site` or
 //!   `same-site`, is 403, so that no other web page the operator has open can choose a pose;
-//! - a request with a body says `Content-Type: application/json` (415 otherwise: a browser
-//!   sends `text/plain` across origins without asking first), and a `Content-Length` over
-//!   `--max-body` is 413 before the body is read.
+//! - a `Content-Length` over `--max-body` is 413 before the body is read.
+//!
+//! Every body must also say `Content-Type: application/json` (415 otherwise: a browser sends
+//! `text/plain` across origins without asking first), checked where a body is read
+//! ([`crate::api::JsonBody`]), so that an unknown method is still 405.
 
 use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;
 
 use axum::extract::{Request, State};
-use axum::http::{HeaderMap, Method, header};
+use axum::http::{HeaderMap, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
@@ -172,22 +174,12 @@ pub(crate) async fn check(
     if length.is_some_and(|n| n > state.config.max_body as u64) {
         return ApiError::too_large(state.config.max_body).into_response();
     }
-    let has_body = length.is_some_and(|n| n > 0)
-        || req.headers().contains_key(header::TRANSFER_ENCODING)
-        || *req.method() == Method::POST;
-    if has_body && !is_json(req.headers()) {
-        return ApiError::unsupported_media(
-            req.headers()
-                .get(header::CONTENT_TYPE)
-                .and_then(|v| v.to_str().ok()),
-        )
-        .into_response();
-    }
     next.run(req).await
 }
 
-/// `Content-Type: application/json`, with parameters or not.
-fn is_json(headers: &HeaderMap) -> bool {
+/// `Content-Type: application/json`, with parameters or not: what every body must say
+/// ([`crate::api::JsonBody`] checks it).
+pub(crate) fn is_json(headers: &HeaderMap) -> bool {
     headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())

@@ -406,3 +406,32 @@ fn wait_for_choice_asks_again_after_a_429() {
     }
     assert!(t0.elapsed() < Duration::from_secs(6));
 }
+
+#[test]
+fn bodies_and_their_parts_are_json_objects_only() {
+    let s = Server::start(config());
+    let (_, id, _) = done_box(&s);
+    let sc = scene("tests/scenes/box_on_plane.json");
+    for (path, body, field) in [
+        (
+            "/v1/proposals".to_owned(),
+            json!({"scene": sc, "options": [null, null]}),
+            "options",
+        ),
+        ("/v1/proposals".to_owned(), json!([sc, {}]), "(body)"),
+        (
+            format!("/v1/proposals/{id}/choice"),
+            json!({"pose": [[0.0, 0.0, 0.1], [1.0, 0.0, 0.0, 0.0]]}),
+            "pose",
+        ),
+        (
+            format!("/v1/proposals/{id}/instruction"),
+            json!(["sort by colour"]),
+            "(body)",
+        ),
+    ] {
+        let (code, _, b) = s.raw("POST", &path, Some(body.to_string().into_bytes()), None);
+        assert_eq!(code, 400, "{path} {body}: {b}");
+        assert_eq!(b["error"]["field"], field, "{path}: {b}");
+    }
+}
