@@ -35,6 +35,7 @@ from ._spots import (
 from .client import Choice, Client, Proposal
 from .errors import (
     BackendError,
+    NoStablePose,
     ReasonerError,
     SceneError,
     ServerError,
@@ -68,6 +69,7 @@ __all__ = [
     "Candidates",
     "Choice",
     "Client",
+    "NoStablePose",
     "PoseFit",
     "ProgressCallback",
     "Proposal",

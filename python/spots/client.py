@@ -35,14 +35,14 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import SceneError, ServerError, ServerSceneError
+from .errors import NoStablePose, SceneError, ServerError, ServerSceneError, check_int
 from .types import Backend, Reasoner
 
 if TYPE_CHECKING:
     import numpy as np
     import numpy.typing as npt
 
-__all__ = ["Choice", "Client", "Proposal", "ServerError"]
+__all__ = ["Choice", "Client", "NoStablePose", "Proposal", "ServerError"]
 
 #: The statuses a proposal's ``status`` ends in.
 TERMINAL = frozenset({"done", "failed", "cancelled"})
@@ -58,6 +58,11 @@ _STATUS_OF_CODE = {
     "rejected": 422,
     "busy": 429,
     "runtime": 500,
+    "forbidden": 403,
+    "no_stable_pose": 410,
+    "gone": 410,
+    "unsupported_media_type": 415,
+    "wrong_host": 421,
 }
 _CODE_OF_STATUS = {v: k for k, v in _STATUS_OF_CODE.items()}
 
@@ -79,6 +84,14 @@ def _server_error(
     message = str(err.get("message") or fallback or f"HTTP {status}")
     fld = err.get("field")
     fld = str(fld) if fld else None
+    if code == "no_stable_pose":
+        raw = err.get("ends")
+        ends = (
+            {str(k): int(v) for k, v in raw.items() if isinstance(v, int)}
+            if isinstance(raw, Mapping)
+            else {}
+        )
+        return NoStablePose(message, status=status, field=fld, ends=ends)
     cls = ServerSceneError if code == "bad_input" else ServerError
     return cls(message, status=status, code=code, field=fld, retry_after=retry_after)
 
@@ -297,9 +310,14 @@ class Proposal:
         ``GET /choice?wait=S`` in slices of at most 30 s (whole seconds, so the last slice
         may end up to one second past ``timeout``).
 
+        A busy server (429) is asked again after its ``Retry-After``, within ``timeout``.
+
         Raises:
             TimeoutError: nothing was chosen in time.
-            ServerError: a request failed (404: the proposal was deleted or evicted).
+            NoStablePose: the proposal is done and none of its candidates was stable (410;
+                ``ends`` counts how their rollouts ended): no choice will come.
+            ServerError: a request failed (404: the proposal was deleted or evicted; 410:
+                it failed or was cancelled).
         """
         deadline = time.monotonic() + timeout
         while True:
@@ -307,13 +325,36 @@ class Proposal:
             if left <= 0:
                 raise TimeoutError(f"proposal {self.id}: no choice after {timeout:g} s")
             wait = min(_LONG_POLL_S, math.ceil(left))
-            status, body, _ = self.client._request(
-                "GET",
-                self._path(f"/choice?wait={wait}"),
-                timeout=wait + self.client.timeout,
-            )
+            try:
+                status, body, _ = self.client._request(
+                    "GET",
+                    self._path(f"/choice?wait={wait}"),
+                    timeout=wait + self.client.timeout,
+                )
+            except ServerError as e:
+                if e.status != 429:
+                    raise
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError(
+                        f"proposal {self.id}: no choice after {timeout:g} s (the server was busy)"
+                    ) from e
+                time.sleep(min(max(e.retry_after or 1.0, 0.1), left))
+                continue
             if status == 200 and isinstance(body, dict):
                 return Choice.from_json(body)
+
+    def tested(self, offset: int = 0, limit: int = 1000) -> dict[str, Any]:
+        """One page of the tested candidates of a done proposal (the state leaves them
+        out): ``{"revision", "total", "offset", "items": [...]}``, each item as
+        ``spots-cli verify --json`` writes ``tested``. ``limit`` is 1 to 5000.
+
+        Raises:
+            ServerError: 409 before the proposal is done, 400 for a bad offset or limit.
+        """
+        off = check_int("offset", offset, 0)
+        lim = check_int("limit", limit, 1, 5000)
+        return self.client._json("GET", self._path(f"/tested?offset={off}&limit={lim}"))
 
     def cancel(self) -> None:
         """Cancels the proposal's work, if it is running or queued, and has the server

@@ -81,10 +81,11 @@ class ReasonerError(SpotsError, RuntimeError):
 class ServerError(SpotsError):
     """An error answer of a ``spots-cli serve`` server (:class:`spots.Client`).
 
-    ``status`` is the HTTP status (400, 401, 404, 409, 413, 422, 429, 500; for a proposal
-    that failed on the server, the status its ``code`` has in docs/serve.md), ``code`` the
-    server's error code (``bad_input``, ``unauthorized``, ``not_found``, ``conflict``,
-    ``too_large``, ``rejected``, ``busy``, ``runtime``), ``field`` the JSON path of the
+    ``status`` is the HTTP status (400, 401, 403, 404, 405, 409, 410, 413, 415, 421, 422,
+    429, 500; for a proposal that failed on the server, the status its ``code`` has in
+    docs/serve.md), ``code`` the server's error code (``bad_input``, ``unauthorized``,
+    ``forbidden``, ``not_found``, ``conflict``, ``gone``, ``no_stable_pose``, ``too_large``,
+    ``rejected``, ``busy``, ``runtime``, ...), ``field`` the JSON path of the
     offending value (``scene.objects[2].geometry.size``) or ``None``, ``message`` the
     server's text, and ``retry_after`` the seconds a 429's ``Retry-After`` asks to wait.
     A 400 (``bad_input``) is raised as :class:`ServerSceneError`, which is also a
@@ -121,6 +122,34 @@ class ServerError(SpotsError):
             _rebuild_server_error,
             (type(self), self.message, self.status, self.code, self.field, self.retry_after),
         )
+
+
+class NoStablePose(ServerError):
+    """A 410 ``no_stable_pose`` answer to a robot waiting for the choice: the proposal is
+    done and none of its candidates was stable, so no pose will come. ``ends`` counts the
+    tested candidates by how their rollouts ended (``{"fell": 12, "still_moving": 3}``)."""
+
+    ends: dict[str, int]
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        status: int = 410,
+        code: str = "no_stable_pose",
+        field: str | None = None,
+        retry_after: float | None = None,
+        ends: dict[str, int] | None = None,
+    ):
+        self.ends = dict(ends or {})
+        super().__init__(message, status=status, code=code, field=field, retry_after=retry_after)
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (_rebuild_no_pose, (self.message, self.ends))
+
+
+def _rebuild_no_pose(message: str, ends: dict[str, int]) -> NoStablePose:
+    return NoStablePose(message, ends=ends)
 
 
 class ServerSceneError(ServerError, SceneError):

@@ -50,6 +50,8 @@ class Fake:
         self.slow = 0.0  # seconds GET /v1/health takes
         self.polls_to_done = 2  # GET state calls while "running"
         self.empty_choice_polls = 0  # answer the first long polls 204 whatever happens
+        self.busy_choice_polls = 0  # answer the first long polls 429 (Retry-After 0.2)
+        self.no_pose = False  # answer long polls 410 no_stable_pose
         self.wait_scale = 0.01  # the fake waits S * wait_scale seconds for ?wait=S
         self.requests: list[tuple[str, str, dict[str, str], Any]] = []
         self.choice_waits: list[str] = []
@@ -138,6 +140,15 @@ class Handler(BaseHTTPRequestHandler):
                 if fake.empty_choice_polls > 0:
                     fake.empty_choice_polls -= 1
                     return self.send(204)
+                if fake.busy_choice_polls > 0:
+                    fake.busy_choice_polls -= 1
+                    body = {"error": {"code": "busy", "message": "256 watchers"}}
+                    return self.send(429, body, {"Retry-After": "0.2"})
+                if fake.no_pose:
+                    ends = {"fell": 7, "still_moving": 2}
+                    msg = f"proposal {pid} is done with no stable pose: fell 7, still_moving 2"
+                    err = {"code": "no_stable_pose", "message": msg, "ends": ends}
+                    return self.send(410, {"error": err})
                 fake.chosen.wait_for(
                     lambda: st["choice"] is not None, float(wait) * fake.wait_scale
                 )
@@ -393,6 +404,48 @@ def test_wait_for_choice_times_out(fake: tuple[Fake, str]) -> None:
         p.wait_for_choice(timeout=0.5)
     assert 0.5 <= time.monotonic() - t0 < 3.0
     assert state.choice_waits and all(w == "1" for w in state.choice_waits)
+
+
+def test_wait_for_choice_asks_again_when_busy(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    c = spots.Client(url)
+    p = c.propose(small_scene())
+    p.wait(timeout=5.0, poll=0.01)
+    state.busy_choice_polls = 2
+    chooser = threading.Timer(0.1, lambda: c.proposal(p.id).choose(0))
+    chooser.start()
+    try:
+        t0 = time.monotonic()
+        choice = p.wait_for_choice(timeout=20.0)
+    finally:
+        chooser.join()
+    assert choice.index == 0
+    assert len(state.choice_waits) >= 3  # two 429s, then the answer
+    assert time.monotonic() - t0 >= 0.35  # it waited Retry-After each time
+    # A server that stays busy is a timeout within the wait, not a hang.
+    state.busy_choice_polls = 1000
+    p2 = c.propose(small_scene())
+    p2.wait(timeout=5.0, poll=0.01)
+    t0 = time.monotonic()
+    with pytest.raises(TimeoutError, match="no choice"):
+        p2.wait_for_choice(timeout=1.0)
+    assert time.monotonic() - t0 < 3.0
+
+
+def test_no_stable_pose_is_its_own_error(fake: tuple[Fake, str]) -> None:
+    state, url = fake
+    p = spots.Client(url).propose(small_scene())
+    p.wait(timeout=5.0, poll=0.01)
+    state.no_pose = True
+    t0 = time.monotonic()
+    with pytest.raises(spots.NoStablePose) as e:
+        p.wait_for_choice(timeout=30.0)
+    assert time.monotonic() - t0 < 2.0  # at once, not at the timeout
+    assert e.value.status == 410 and e.value.code == "no_stable_pose"
+    assert e.value.ends == {"fell": 7, "still_moving": 2}
+    assert isinstance(e.value, spots.ServerError)
+    again = pickle.loads(pickle.dumps(e.value))
+    assert isinstance(again, spots.NoStablePose) and again.ends == e.value.ends
 
 
 def test_choose_pose(fake: tuple[Fake, str]) -> None:

@@ -53,7 +53,7 @@ pub mod limits {
     /// Most poses a proposal may return (`options.samples`).
     pub const MAX_SAMPLES: usize = 64;
     /// Longest instruction, characters.
-    pub const MAX_INSTRUCTION: usize = 2000;
+    pub const MAX_INSTRUCTION: usize = spots_core::limits::MAX_INSTRUCTION_CHARS;
     /// Most event streams and long polls open at once; more get 429.
     pub const MAX_WATCHERS: usize = 256;
     /// Most tested candidates one `GET /tested` page holds.
