@@ -239,12 +239,27 @@ const ABOVE = new THREE.Vector3(0, -0.02, 1).normalize(); // -y: the screen's up
 function frame(box, direction = FRONT_LEFT, remember = true) {
   if (box.isEmpty()) return;
   const center = box.getCenter(new THREE.Vector3());
-  const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.05);
-  // The sphere fits the narrower of the two fields of view.
+  const dir = direction.clone().normalize();
+  // The box's extent across the view (right, up) and along it, from its eight corners.
+  const right = new THREE.Vector3(0, 0, 1).cross(dir);
+  if (right.lengthSq() < 1e-12) right.set(1, 0, 0);
+  right.normalize();
+  const up = dir.clone().cross(right).normalize();
+  let halfWidth = 0.03;
+  let halfHeight = 0.03;
+  let halfDepth = 0;
+  const d = new THREE.Vector3();
+  for (let k = 0; k < 8; k++) {
+    d.set(k & 1 ? box.max.x : box.min.x, k & 2 ? box.max.y : box.min.y, k & 4 ? box.max.z : box.min.z).sub(center);
+    halfWidth = Math.max(halfWidth, Math.abs(d.dot(right)));
+    halfHeight = Math.max(halfHeight, Math.abs(d.dot(up)));
+    halfDepth = Math.max(halfDepth, Math.abs(d.dot(dir)));
+  }
   const vfov = THREE.MathUtils.degToRad(camera.fov / 2);
   const hfov = Math.atan(Math.tan(vfov) * camera.aspect);
-  const distance = (radius / Math.sin(Math.min(vfov, hfov))) * 1.02;
-  camera.position.copy(center).addScaledVector(direction.clone().normalize(), distance);
+  // Far enough that the box's nearest face fits both fields of view, with a margin.
+  const distance = halfDepth + Math.max(halfHeight / Math.tan(vfov), halfWidth / Math.tan(hfov)) * 1.1;
+  camera.position.copy(center).addScaledVector(dir, distance);
   camera.near = distance / 100;
   camera.far = distance * 100;
   camera.updateProjectionMatrix();
@@ -499,7 +514,10 @@ function showWhy(result) {
   const lines = [];
   if (r) {
     lines.push(
-      el('div', { className: 'reasoner', textContent: `Reasoner ${r.reasoner} chose “${r.chosen}” for “${r.instruction}”.` }),
+      el('div', {
+        className: 'reasoner',
+        textContent: `Reasoner ${r.reasoner} chose “${r.chosen}”${r.instruction ? ` for “${r.instruction}”` : ' (no instruction)'}.`,
+      }),
     );
   } else {
     lines.push(el('div', { className: 'reasoner', textContent: 'No reasoner ran (r_r = 0 for every candidate).' }));
@@ -1474,7 +1492,7 @@ function drawResult3d(result) {
       box.union(boxOf(bodiesGroup));
     } else {
       // The poses and what is around them (not the whole table).
-      box.expandByScalar(0.1);
+      box.expandByScalar(0.06);
     }
     frame(box, separatingDirection(ghosts.map((g) => g.points)) || FRONT_LEFT);
   }
