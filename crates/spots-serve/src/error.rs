@@ -22,8 +22,8 @@ pub struct ApiError {
     pub status: StatusCode,
     /// The body's `code`, `field` and `message`.
     pub info: ErrorInfo,
-    /// `Retry-After`, seconds (429).
-    pub retry_after: Option<u64>,
+    /// `Retry-After`, seconds (429; at most 60).
+    pub retry_after: Option<u32>,
     /// Whether the answer carries `WWW-Authenticate: Bearer` (401).
     pub challenge: bool,
 }
@@ -165,7 +165,7 @@ impl ApiError {
     }
 
     /// 429 with `Retry-After`.
-    pub fn busy(message: impl Into<String>, retry_after: u64) -> Self {
+    pub fn busy(message: impl Into<String>, retry_after: u32) -> Self {
         let mut e = Self::new(StatusCode::TOO_MANY_REQUESTS, "busy", None, message.into());
         e.retry_after = Some(retry_after);
         e

@@ -51,7 +51,7 @@ impl Hosts {
                 || self.bound.ip().is_unspecified()
                 || (self.bound.ip().is_loopback() && ip.is_loopback());
         }
-        name == "localhost" || self.names.iter().any(|n| *n == name)
+        name == "localhost" || self.names.contains(&name)
     }
 }
 

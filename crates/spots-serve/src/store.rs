@@ -155,7 +155,7 @@ struct Timing {
 
 /// `Retry-After`, seconds (1 to 60), from recent wall times and how long the
 /// longest-running proposal has run (see [`AppState::retry_after`]).
-fn retry_estimate(recent: impl Iterator<Item = Duration>, ran: Duration) -> u64 {
+fn retry_estimate(recent: impl Iterator<Item = Duration>, ran: Duration) -> u32 {
     let mut recent: Vec<Duration> = recent.collect();
     recent.sort_unstable();
     let median = recent
@@ -166,7 +166,7 @@ fn retry_estimate(recent: impl Iterator<Item = Duration>, ran: Duration) -> u64 
         .saturating_sub(ran)
         .as_secs_f64()
         .ceil()
-        .clamp(1.0, 60.0) as u64
+        .clamp(1.0, 60.0) as u32
 }
 
 /// The proposals, in the order they came.
@@ -354,7 +354,7 @@ impl AppState {
     /// the next running proposal ends, estimated as the median wall time of the last
     /// [`RECENT`] proposals less how long the longest-running one has run. A median, so
     /// that one heavy proposal does not inflate it.
-    pub(crate) fn retry_after(&self) -> u64 {
+    pub(crate) fn retry_after(&self) -> u32 {
         let t = lock(&self.timing);
         let ran = t.running.iter().map(Instant::elapsed).max();
         retry_estimate(t.recent.iter().copied(), ran.unwrap_or_default())
