@@ -125,7 +125,9 @@ async fn bounds(base: &str, c: &AsyncClient, repo: &Path) {
     many.pop();
     many.push_str(r#"],"target":{"name":"t","geometry":{"type":"box","size":[0.1,0.1,0.1]}}}}"#);
     let (_, hwm0) = rss_mib();
-    let tasks: Vec<_> = (0..4).map(|_| tokio::spawn(post(many.clone().into_bytes()))).collect();
+    let tasks: Vec<_> = (0..4)
+        .map(|_| tokio::spawn(post(many.clone().into_bytes())))
+        .collect();
     let mut worst = 0.0f64;
     for t in tasks {
         let (status, secs) = t.await.expect("join").expect("post");
@@ -159,10 +161,15 @@ async fn bounds(base: &str, c: &AsyncClient, repo: &Path) {
         sock.write_all(head.as_bytes()).await.expect("write");
         let mut buf = vec![0u8; 512];
         let n = sock.read(&mut buf).await.unwrap_or(0);
-        (String::from_utf8_lossy(&buf[..n]).into_owned(), t0.elapsed().as_secs_f64())
+        (
+            String::from_utf8_lossy(&buf[..n]).into_owned(),
+            t0.elapsed().as_secs_f64(),
+        )
     };
     let status = answer.split(' ').nth(1).unwrap_or("?").to_owned();
-    println!("bounds: Content-Length 65 MiB (over the 64 MiB --max-body), no body sent: {status} in {secs:.3} s");
+    println!(
+        "bounds: Content-Length 65 MiB (over the 64 MiB --max-body), no body sent: {status} in {secs:.3} s"
+    );
     assert_eq!(status, "413");
     // One large done proposal: the state, an event and its memory.
     let text = std::fs::read_to_string(repo.join("assets/scenes/category_shelf.json"))
@@ -181,8 +188,16 @@ async fn bounds(base: &str, c: &AsyncClient, repo: &Path) {
         .expect("done");
     let (rss1, _) = rss_mib();
     let state_bytes = serde_json::to_vec(&st).map_or(0, |v| v.len());
-    let tested = st.result.as_ref().and_then(|r| r["stats"]["tested"].as_u64()).unwrap_or(0);
-    let simulated = st.result.as_ref().and_then(|r| r["stats"]["simulated"].as_u64()).unwrap_or(0);
+    let tested = st
+        .result
+        .as_ref()
+        .and_then(|r| r["stats"]["tested"].as_u64())
+        .unwrap_or(0);
+    let simulated = st
+        .result
+        .as_ref()
+        .and_then(|r| r["stats"]["simulated"].as_u64())
+        .unwrap_or(0);
     let page = c.tested(&id, 0, 5000).await.expect("page");
     let page_bytes = serde_json::to_vec(&page).map_or(0, |v| v.len());
     println!(
