@@ -227,7 +227,8 @@ _CHILD = textwrap.dedent(
     # default; a background job (`cmd &` in a shell without job control, as CI may start
     # the suite) inherits it ignored. Ctrl-C at a terminal is what is tested: restore it.
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    # A query of about 10 s on one thread: the rack on a 6 mm grid, with 2 s of kicks.
+    # A query of about 2.5 s on one thread: the rack on a 6 mm grid, with 2 s of kicks, every
+    # candidate simulated (coarse to fine alone ends in about 0.4 s, as soon as the signal).
     scene = spots.Scene.load(sys.argv[1])
     scene.candidates["spacing"] = 0.006
     scene.params["perturbation"] = {"duration": 2.0}
@@ -238,7 +239,7 @@ _CHILD = textwrap.dedent(
             said.append(done)
             print("started", flush=True)
     try:
-        spots.verify(scene, reasoner="none", threads=1, progress=progress)
+        spots.verify(scene, reasoner="none", threads=1, progress=progress, exhaustive=True)
         print("finished", flush=True)
     except KeyboardInterrupt:
         print("interrupted", time.monotonic(), flush=True)
