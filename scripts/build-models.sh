@@ -26,7 +26,7 @@ wheel="$wheels/spots_models-$VERSION-py3-none-any.whl"
 model="$(REPO="$REPO" bash "$REPO/crates/spots-reason/install-model.sh" --print-dir)"
 files=(model.safetensors tokenizer.json config.json README.md)
 
-if [ -f "$wheel" ] && [ -z "$(find "$SRC" "${files[@]/#/$model/}" -newer "$wheel" -print -quit)" ]; then
+if [ -f "$wheel" ] && [ -z "$(find "$SRC" "$REPO/LICENSE" "${files[@]/#/$model/}" -newer "$wheel" -print -quit)" ]; then
     echo "build-models: $wheel is up to date" >&2
     exit 0
 fi
@@ -41,6 +41,8 @@ stage="$TARGET/spots-models-build"
 rm -rf "$stage"
 mkdir -p "$stage" "$wheels"
 cp -r "$SRC/." "$stage/"
+# The Apache-2.0 text the wheel's licence-files name (its NOTICE is in $SRC).
+cp "$REPO/LICENSE" "$stage/LICENSE"
 rm -rf "$stage/spots_models/__pycache__"
 mkdir -p "$stage/spots_models/all_minilm_l6_v2"
 for f in "${files[@]}"; do

@@ -31,6 +31,22 @@ fi
 spots_wheel="$(ls "$wheels"/spots-*manylinux*.whl)"
 models_wheel="$(ls "$wheels"/spots_models-*.whl)"
 
+# Both wheels carry LICENSE and NOTICE (PEP 639: .dist-info/licenses/), and the spots wheel's
+# NOTICE is the checkout's.
+"$PYTHON" - "$spots_wheel" "$models_wheel" "$REPO/NOTICE" <<'PY'
+import sys, zipfile
+spots, models, notice = sys.argv[1:]
+for wheel in (spots, models):
+    names = zipfile.ZipFile(wheel).namelist()
+    for f in ("LICENSE", "NOTICE"):
+        hits = [n for n in names if n.endswith(f".dist-info/licenses/{f}")]
+        assert hits, f"{wheel}: no .dist-info/licenses/{f} (has {[n for n in names if 'dist-info' in n]})"
+z = zipfile.ZipFile(spots)
+inside = next(n for n in z.namelist() if n.endswith(".dist-info/licenses/NOTICE"))
+assert z.read(inside).decode() == open(notice).read(), "the spots wheel's NOTICE is stale"
+print("test-wheel: LICENSE and NOTICE are in both wheels", file=sys.stderr)
+PY
+
 tmp="$(mktemp -d "${TMPDIR:-/tmp}/spots-wheel-test.XXXXXX")"
 trap 'rm -rf "$tmp"' EXIT
 case "$tmp/" in

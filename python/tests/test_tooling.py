@@ -101,3 +101,27 @@ def test_readme_robot_inputs_example_runs() -> None:
         [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=False
     )
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_licence_expressions_and_a_disallowed_package_is_named(tmp_path: Path) -> None:
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("licenses", ROOT / "scripts" / "licenses.py")
+    assert spec and spec.loader
+    lic = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lic)
+    assert lic.allowed("MIT")
+    assert lic.allowed("MIT OR GPL-3.0-only")
+    assert lic.allowed("(MIT OR Apache-2.0) AND OFL-1.1 AND Ubuntu-font-1.0")
+    assert not lic.allowed("GPL-3.0-only")
+    assert not lic.allowed("MIT AND GPL-2.0-only")
+    assert not lic.allowed("(see its licence file)")
+    # A copy of the repository's lock with one copyleft package: check() names it.
+    (tmp_path / "web").mkdir()
+    lock = json.loads((ROOT / "web" / "package-lock.json").read_text())
+    lock["packages"]["node_modules/left-pad-gpl"] = {"version": "1.0.0", "license": "GPL-3.0"}
+    (tmp_path / "web" / "package-lock.json").write_text(json.dumps(lock))
+    lic.REPO = tmp_path
+    bad = [c for c in lic.npm_packages(dev=True) if not lic.allowed(c["license"])]
+    assert [c["name"] for c in bad] == ["left-pad-gpl"]

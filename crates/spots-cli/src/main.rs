@@ -51,6 +51,9 @@ enum Command {
     Serve(serve::ServeArgs),
     /// Print the scene format's JSON Schema.
     Schema,
+    /// Print the licences of this binary: SPOTS is Apache-2.0, and the works of others it
+    /// carries, with theirs (NOTICE).
+    Licenses,
     /// (debug) Write a scene's compiled MuJoCo model and its placed start poses, for
     /// `scripts/rollout_reference.py`.
     #[cfg(feature = "mujoco")]
@@ -203,6 +206,7 @@ fn main() -> ExitCode {
         #[cfg(feature = "mujoco")]
         Command::MujocoExport(a) => done(compare::export(&a)),
         Command::Schema => done(print_out(&spots_core::schema::scene_schema_json())),
+        Command::Licenses => done(print_out(spots_serve::NOTICE)),
     };
     match r {
         Ok(code) => ExitCode::from(code),

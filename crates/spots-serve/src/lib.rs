@@ -34,7 +34,7 @@ use std::sync::Arc;
 
 pub use error::{ApiError, ConfigError};
 pub use store::AppState;
-pub use web::page_built;
+pub use web::{NOTICE, page_built};
 
 /// Bounds of the server's limits (docs/serve.md, "Limits").
 pub mod limits {

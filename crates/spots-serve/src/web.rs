@@ -1,5 +1,6 @@
 //! The operator page, embedded at build time from `web/dist` (built by
-//! `scripts/build-web.sh` from pinned npm packages; nothing is loaded from a CDN).
+//! `scripts/build-web.sh` from pinned npm packages; nothing is loaded from a CDN), and its
+//! notices at `/licenses`.
 
 use std::sync::Arc;
 
@@ -39,6 +40,10 @@ fn asset(path: &str) -> Response {
     }
 }
 
+/// The licences of what this binary carries (the repository's NOTICE: SPOTS is Apache-2.0,
+/// and the works of others in it, the page's three.js included, with their licences).
+pub const NOTICE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../NOTICE"));
+
 /// Whether the page's files were built into this binary.
 pub fn page_built() -> bool {
     assets::ASSETS.iter().any(|(p, _, _)| *p == "/index.html")
@@ -46,16 +51,29 @@ pub fn page_built() -> bool {
 
 /// `/` and the page's files.
 pub(crate) fn routes() -> axum::Router<Arc<AppState>> {
-    axum::Router::new().fallback(
-        |method: axum::http::Method, uri: axum::http::Uri| async move {
-            if method == axum::http::Method::GET || method == axum::http::Method::HEAD {
-                asset(uri.path())
-            } else {
-                crate::ApiError::method_not_allowed(format!(
-                    "{method} is not allowed on the page's files"
-                ))
-                .into_response()
-            }
-        },
-    )
+    axum::Router::new()
+        .route(
+            "/licenses",
+            axum::routing::get(|| async {
+                (
+                    [
+                        (header::CONTENT_TYPE, "text/plain; charset=utf-8"),
+                        (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+                    ],
+                    NOTICE,
+                )
+            }),
+        )
+        .fallback(
+            |method: axum::http::Method, uri: axum::http::Uri| async move {
+                if method == axum::http::Method::GET || method == axum::http::Method::HEAD {
+                    asset(uri.path())
+                } else {
+                    crate::ApiError::method_not_allowed(format!(
+                        "{method} is not allowed on the page's files"
+                    ))
+                    .into_response()
+                }
+            },
+        )
 }

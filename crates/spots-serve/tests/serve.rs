@@ -688,3 +688,27 @@ fn shutdown_ends_streams_and_long_polls_at_once() {
     assert_eq!(sse, 200);
     assert!(lp == 204 || lp == 0, "{lp}");
 }
+
+#[test]
+fn the_page_serves_its_notices() {
+    let s = Server::start(config());
+    let (code, headers, body) = s.raw("GET", "/licenses", None, None);
+    assert_eq!(code, 200);
+    assert!(
+        headers["content-type"]
+            .to_str()
+            .expect("text")
+            .starts_with("text/plain"),
+        "{headers:?}"
+    );
+    let text = body.as_str().expect("text");
+    for want in [
+        "Apache License, Version 2.0",
+        "three 0.",
+        "Housekeep",
+        "all-MiniLM-L6-v2",
+    ] {
+        assert!(text.contains(want), "{want} is not in /licenses");
+    }
+    assert_eq!(text, spots_serve::NOTICE);
+}
