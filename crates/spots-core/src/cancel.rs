@@ -3,23 +3,44 @@
 //! placing candidates, the rollouts), each of which asks it between pieces of its work and
 //! returns [`SpotsError::Cancelled`] once it is set.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::error::SpotsError;
 
-/// A borrowed cancel flag, or none (never cancelled). Cheap to copy and pass down.
+/// A borrowed cancel flag, or none (never cancelled), and the counter of work left running
+/// in the background after a cancel. Cheap to copy and pass down.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Cancel<'a> {
     flag: Option<&'a AtomicBool>,
+    background: Option<&'a Arc<AtomicUsize>>,
 }
 
 impl<'a> Cancel<'a> {
     /// No flag: the work always runs to its end.
-    pub const NONE: Cancel<'static> = Cancel { flag: None };
+    pub const NONE: Cancel<'static> = Cancel {
+        flag: None,
+        background: None,
+    };
 
     /// The flag `flag`, when there is one.
     pub fn new(flag: Option<&'a AtomicBool>) -> Self {
-        Self { flag }
+        Self {
+            flag,
+            background: None,
+        }
+    }
+
+    /// The same, counting in `background` the steps that a cancel cannot stop while they
+    /// still run on threads of their own (a VHACD decomposition: see
+    /// [`crate::VerifyOptions::background`]).
+    pub fn counting(self, background: Option<&'a Arc<AtomicUsize>>) -> Self {
+        Self { background, ..self }
+    }
+
+    /// The counter of [`Cancel::counting`], if any.
+    pub(crate) fn background(&self) -> Option<&'a Arc<AtomicUsize>> {
+        self.background
     }
 
     /// Whether there is a flag at all (work that is costly to make stoppable can skip that).

@@ -511,13 +511,28 @@ fn decompose(
         return Err(Stop::Cancelled);
     }
     let (tx, rx) = std::sync::mpsc::sync_channel(1);
-    std::thread::Builder::new()
+    // Counted from its start to its end, whoever waits for it (see `Cancel::counting`).
+    let counted = cancel.background().map(std::sync::Arc::clone);
+    if let Some(c) = &counted {
+        c.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    }
+    let spawned = std::thread::Builder::new()
         .name("spots-vhacd".into())
         .spawn(move || {
             // The receiver is gone when the query was cancelled: nothing to tell.
             let _ = tx.send(run());
-        })
-        .map_err(|e| Stop::Bad(format!("cannot start the decomposition's thread: {e}")))?;
+            if let Some(c) = counted {
+                c.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+            }
+        });
+    if let Err(e) = spawned {
+        if let Some(c) = cancel.background() {
+            c.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+        }
+        return Err(Stop::Bad(format!(
+            "cannot start the decomposition's thread: {e}"
+        )));
+    }
     loop {
         match rx.recv_timeout(CANCEL_POLL) {
             Ok(hulls) => return Ok(hulls),

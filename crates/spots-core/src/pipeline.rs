@@ -50,6 +50,11 @@ pub struct VerifyOptions {
     /// and `verify` returns [`SpotsError::Cancelled`]. A running VHACD decomposition is left
     /// to finish on its own thread ([`crate::cancel`]).
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Counts the VHACD decompositions of this call (with a `cancel` flag) that are running
+    /// on their own threads, including those a cancel left to finish in the background: a
+    /// server that shares one counter between its queries can bound how many such threads
+    /// a run of cancels leaves behind (spots-serve waits while more than its workers run).
+    pub background: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 }
 
 impl std::fmt::Debug for VerifyOptions {
@@ -64,6 +69,7 @@ impl std::fmt::Debug for VerifyOptions {
             .field("instruction", &self.instruction)
             .field("exhaustive", &self.exhaustive)
             .field("cancel", &self.cancel)
+            .field("background", &self.background)
             .finish()
     }
 }
@@ -323,7 +329,7 @@ impl Query {
         backend: &dyn PhysicsBackend,
         opts: &VerifyOptions,
     ) -> Result<Self, SpotsError> {
-        let cancel = Cancel::new(opts.cancel.as_deref());
+        let cancel = Cancel::new(opts.cancel.as_deref()).counting(opts.background.as_ref());
         let params = resolve_params(&src.scene.params, opts)?;
         let mut scene = PreparedScene::with_backend_cancellable(src, backend, cancel)?;
         scene.params = params.clone();

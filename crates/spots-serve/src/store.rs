@@ -203,6 +203,9 @@ pub struct AppState {
     pub(crate) extra: Arc<tokio::sync::Semaphore>,
     /// Open event streams and long polls.
     pub(crate) watchers: Arc<AtomicUsize>,
+    /// VHACD decompositions running on threads of their own, those that DELETE left to
+    /// finish in the background included (`VerifyOptions::background`).
+    pub(crate) background: Arc<AtomicUsize>,
 }
 
 impl std::fmt::Debug for AppState {
@@ -262,6 +265,7 @@ impl AppState {
             closing: tokio::sync::watch::Sender::new(false),
             extra: Arc::new(tokio::sync::Semaphore::new(workers)),
             watchers: Arc::new(AtomicUsize::new(0)),
+            background: Arc::new(AtomicUsize::new(0)),
         });
         let rx = Arc::new(Mutex::new(rx));
         for k in 0..workers {

@@ -19,6 +19,15 @@ pub(crate) fn run(
         let Ok(p) = next else { return };
         let Some(state) = state.upgrade() else { return };
         state.queued.fetch_sub(1, Ordering::SeqCst);
+        // Decompositions that DELETE could not stop still hold cores: while more than the
+        // workers run, wait for one to end before starting more work (so a run of deletes
+        // leaves at most about twice the workers behind).
+        while state.background.load(Ordering::SeqCst) > state.config.workers
+            && !p.cancel.load(Ordering::SeqCst)
+            && !*state.closing.borrow()
+        {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
         if p.cancel.load(Ordering::SeqCst) {
             continue;
         }
@@ -101,6 +110,7 @@ fn execute(state: &AppState, p: &Proposal) {
         instruction: p.options.instruction.clone(),
         exhaustive: p.options.exhaustive,
         cancel: Some(Arc::clone(&p.cancel)),
+        background: Some(Arc::clone(&state.background)),
         ..VerifyOptions::default()
     };
     let progress = |ev: ProgressEvent| {

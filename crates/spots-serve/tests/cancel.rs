@@ -1,7 +1,8 @@
 //! DELETE stops a proposal in its preparation, not only between rollouts (#28): a heavy
-//! convex decomposition no longer holds the worker after its proposal is deleted. (Its own
-//! file: the decomposition that parry cannot stop finishes on a thread of its own, and this
-//! process ends with the test.)
+//! convex decomposition no longer holds the worker after its proposal is deleted, and the
+//! decompositions that parry cannot stop, left to finish on threads of their own, are
+//! bounded: past the number of workers, workers wait for one to end. (Its own file: this
+//! process ends with the test, and the threads with it.)
 
 mod common;
 
@@ -35,6 +36,18 @@ fn torus(n: usize) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
     (v, f)
 }
 
+/// Proposes `heavy`, waits until its preparation runs, and deletes it.
+fn propose_and_delete(c: &spots_client::Client, heavy: &serde_json::Value) {
+    let id = c.propose(heavy, &no_reasoner()).expect("propose");
+    let t0 = Instant::now();
+    while c.state(&id).expect("state").status != Status::Running {
+        assert!(t0.elapsed() < Duration::from_secs(30), "never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    c.cancel(&id).expect("delete");
+}
+
 #[test]
 fn delete_frees_the_worker_in_the_middle_of_a_decomposition() {
     let s = Server::start(config());
@@ -55,14 +68,7 @@ fn delete_frees_the_worker_in_the_middle_of_a_decomposition() {
                    "orientations": [{"name": "flat"}]},
         "candidates": {"points": [[0.5, 0.5, 0.0]]}
     });
-    let id = c.propose(&heavy, &no_reasoner()).expect("propose");
-    let t0 = Instant::now();
-    while c.state(&id).expect("state").status != Status::Running {
-        assert!(t0.elapsed() < Duration::from_secs(30), "never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(300));
-    c.cancel(&id).expect("delete");
+    propose_and_delete(&c, &heavy);
     // The one worker takes the next proposal at once, not after the decomposition.
     let t1 = Instant::now();
     let (_, _, st) = done_box(&s);
@@ -72,4 +78,13 @@ fn delete_frees_the_worker_in_the_middle_of_a_decomposition() {
         took < Duration::from_secs(10),
         "the next proposal waited {took:?} behind a deleted one"
     );
+    // A second one deleted too: now two decompositions run in the background, more than the
+    // one worker, so the next proposal waits for one of them to end (the decompositions
+    // take a minute and more here; the test ends first).
+    propose_and_delete(&c, &heavy);
+    let id = c
+        .propose(&scene("tests/scenes/box_on_plane.json"), &no_reasoner())
+        .expect("propose");
+    std::thread::sleep(Duration::from_millis(1500));
+    assert_eq!(c.state(&id).expect("state").status, Status::Queued);
 }
