@@ -512,23 +512,16 @@ fn decompose(
     }
     let (tx, rx) = std::sync::mpsc::sync_channel(1);
     // Counted from its start to its end, whoever waits for it (see `Cancel::counting`).
-    let counted = cancel.background().map(std::sync::Arc::clone);
-    if let Some(c) = &counted {
-        c.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-    }
+    let counted = Counted::new(cancel.background());
     let spawned = std::thread::Builder::new()
         .name("spots-vhacd".into())
         .spawn(move || {
+            // Uncounted when the thread ends, however it ends.
+            let _counted = counted;
             // The receiver is gone when the query was cancelled: nothing to tell.
             let _ = tx.send(run());
-            if let Some(c) = counted {
-                c.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
-            }
         });
     if let Err(e) = spawned {
-        if let Some(c) = cancel.background() {
-            c.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
-        }
         return Err(Stop::Bad(format!(
             "cannot start the decomposition's thread: {e}"
         )));
@@ -543,6 +536,26 @@ fn decompose(
             }
             // The thread ended without a result: a panic `catch` could not hold.
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return Ok(None),
+        }
+    }
+}
+
+/// One count in a [`Cancel::counting`] counter, from its making to its drop.
+struct Counted(Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>);
+
+impl Counted {
+    fn new(c: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>) -> Self {
+        if let Some(c) = c {
+            c.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
+        Self(c.map(std::sync::Arc::clone))
+    }
+}
+
+impl Drop for Counted {
+    fn drop(&mut self) {
+        if let Some(c) = &self.0 {
+            c.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
         }
     }
 }

@@ -78,7 +78,11 @@ impl axum::extract::FromRequest<Arc<AppState>> for JsonBody {
                 .and_then(|v| v.to_str().ok());
             return Err(ApiError::unsupported_media(got));
         }
-        let b: Result<Bytes, BytesRejection> = Bytes::from_request(req, state).await;
+        // The whole body within the timeout (the body layer's timer restarts on every chunk).
+        let b: Result<Bytes, BytesRejection> =
+            tokio::time::timeout(state.config.body_timeout, Bytes::from_request(req, state))
+                .await
+                .map_err(|_| ApiError::body_timeout(state.config.body_timeout))?;
         b.map(Self).map_err(|r| {
             if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
                 ApiError::too_large(state.config.max_body)

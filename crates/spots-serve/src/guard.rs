@@ -157,7 +157,7 @@ pub(crate) async fn check(
         .into_response();
     }
     if !req.uri().path().starts_with("/v1") {
-        return next.run(req).await;
+        return no_framing(next.run(req).await);
     }
     if let Some(why) = foreign(req.headers(), &host, hosts) {
         return ApiError::forbidden(format!(
@@ -174,7 +174,22 @@ pub(crate) async fn check(
     if length.is_some_and(|n| n > state.config.max_body as u64) {
         return ApiError::too_large(state.config.max_body).into_response();
     }
-    next.run(req).await
+    no_framing(next.run(req).await)
+}
+
+/// No other page may put this server's page (or an answer) in a frame: a framed operator
+/// page could be clicked through by the page around it (clickjacking).
+fn no_framing(mut r: Response) -> Response {
+    let h = r.headers_mut();
+    h.insert(
+        header::X_FRAME_OPTIONS,
+        header::HeaderValue::from_static("DENY"),
+    );
+    h.insert(
+        header::CONTENT_SECURITY_POLICY,
+        header::HeaderValue::from_static("frame-ancestors 'none'"),
+    );
+    r
 }
 
 /// `Content-Type: application/json`, with parameters or not: what every body must say

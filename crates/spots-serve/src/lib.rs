@@ -19,6 +19,7 @@
 
 mod api;
 mod auth;
+mod conn;
 mod error;
 mod geometry;
 mod guard;
@@ -62,6 +63,8 @@ pub mod limits {
     pub const MAX_TIMEOUT_S: u64 = 600;
     /// Most connections open at once; more are closed as they are accepted.
     pub const MAX_CONNECTIONS: usize = 512;
+    /// Most connections one peer address holds at once.
+    pub const MAX_CONNECTIONS_PER_PEER: usize = 128;
     /// Most `--allowed-host` names.
     pub const MAX_ALLOWED_HOSTS: usize = 64;
 }
@@ -276,9 +279,7 @@ pub async fn serve(
     let state = AppState::start(config, live, addr)?;
     let app = router(Arc::clone(&state));
     tracing::info!(%addr, "listening");
-    let served = accept_loop(listener, app, state.config.header_timeout, shutdown).await;
-    // Cancel the work and end the streams and long polls, so the drain is quick.
-    state.begin_shutdown();
+    let served = accept_loop(listener, app, &state, shutdown).await;
     // Joining the workers blocks, and an LLM reasoner owns a runtime of its own that must
     // not be dropped on an async thread: both off the async threads.
     let st = Arc::clone(&state);
@@ -294,15 +295,16 @@ pub async fn serve(
 async fn accept_loop(
     listener: tokio::net::TcpListener,
     app: axum::Router,
-    header_timeout: std::time::Duration,
+    state: &AppState,
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     use hyper_util::rt::{TokioIo, TokioTimer};
     let graceful = hyper_util::server::graceful::GracefulShutdown::new();
     let slots = Arc::new(tokio::sync::Semaphore::new(limits::MAX_CONNECTIONS));
+    let peers = conn::Peers::default();
     let mut http = hyper::server::conn::http1::Builder::new();
     http.timer(TokioTimer::new())
-        .header_read_timeout(header_timeout);
+        .header_read_timeout(state.config.header_timeout);
     tokio::pin!(shutdown);
     loop {
         let (stream, peer) = tokio::select! {
@@ -322,16 +324,28 @@ async fn accept_loop(
             drop(stream);
             continue;
         };
+        let Some(peer_slot) = peers.take(peer.ip(), limits::MAX_CONNECTIONS_PER_PEER) else {
+            tracing::warn!(
+                %peer,
+                "refused: this peer holds {} connections",
+                limits::MAX_CONNECTIONS_PER_PEER
+            );
+            drop(stream);
+            continue;
+        };
         let service = hyper_util::service::TowerToHyperService::new(app.clone());
-        let conn = graceful.watch(http.serve_connection(TokioIo::new(stream), service));
+        let io = TokioIo::new(conn::WriteTimeout::new(stream, conn::WRITE_TIMEOUT));
+        let conn = graceful.watch(http.serve_connection(io, service));
         tokio::spawn(async move {
             if let Err(e) = conn.await {
                 tracing::debug!(%peer, "connection: {e}");
             }
-            drop(slot);
+            drop((slot, peer_slot));
         });
     }
     drop(listener);
+    // Cancel the work and end the streams and long polls first, so the drain is quick.
+    state.begin_shutdown();
     // What still runs after the streams ended gets a few seconds.
     let _ = tokio::time::timeout(std::time::Duration::from_secs(5), graceful.shutdown()).await;
     Ok(())

@@ -435,3 +435,55 @@ fn bodies_and_their_parts_are_json_objects_only() {
         assert_eq!(b["error"]["field"], field, "{path}: {b}");
     }
 }
+
+#[test]
+fn no_page_may_frame_the_station_and_connections_are_bounded() {
+    let s = Server::start(Config {
+        body_timeout: Duration::from_millis(500),
+        ..config()
+    });
+    for path in ["/", "/v1/health"] {
+        let (_, headers, _) = s.raw("GET", path, None, None);
+        assert_eq!(headers["x-frame-options"], "DENY", "{path}");
+        assert_eq!(
+            headers["content-security-policy"], "frame-ancestors 'none'",
+            "{path}"
+        );
+    }
+    // A body dribbled a byte at a time: the whole body has its timeout, not each chunk.
+    let addr = s.base.trim_start_matches("http://").to_owned();
+    let mut sock = std::net::TcpStream::connect(&addr).expect("connect");
+    sock.set_read_timeout(Some(Duration::from_secs(10)))
+        .expect("timeout");
+    let head = format!(
+        "POST /v1/proposals HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\n\
+         Content-Length: 20\r\nConnection: close\r\n\r\n"
+    );
+    sock.write_all(head.as_bytes()).expect("write");
+    let t0 = Instant::now();
+    for _ in 0..8 {
+        std::thread::sleep(Duration::from_millis(200));
+        if sock.write_all(b" ").is_err() {
+            break;
+        }
+    }
+    let mut answer = String::new();
+    let _ = sock.read_to_string(&mut answer);
+    assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
+    assert!(t0.elapsed() < Duration::from_secs(3), "{:?}", t0.elapsed());
+    // One peer holds at most MAX_CONNECTIONS_PER_PEER connections: the next is closed.
+    let held: Vec<_> = (0..spots_serve::limits::MAX_CONNECTIONS_PER_PEER)
+        .map(|_| std::net::TcpStream::connect(&addr).expect("connect"))
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let (answer, _) = raw_exchange(
+        &s.base,
+        &format!("GET /v1/health HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"),
+        Duration::from_secs(5),
+    );
+    assert!(answer.is_empty(), "{answer}");
+    drop(held);
+    std::thread::sleep(Duration::from_millis(300));
+    let (code, _, _) = s.raw("GET", "/v1/health", None, None);
+    assert_eq!(code, 200);
+}
