@@ -161,6 +161,16 @@ def screenshot(driver: WebDriver, name: str) -> None:
     driver.save_screenshot(str(SHOTS / name))
 
 
+@contextmanager
+def on_failure(driver: WebDriver, name: str) -> Iterator[None]:
+    """Runs the block; if it raises, leaves :func:`failed`'s screenshot and log, and re-raises."""
+    try:
+        yield
+    except BaseException:
+        failed(driver, name)
+        raise
+
+
 def failed(driver: WebDriver, name: str) -> None:
     """What a failed test leaves: the screenshot, and the page's console beside it."""
     screenshot(driver, name)

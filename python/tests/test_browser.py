@@ -34,8 +34,8 @@ import pytest
 import spots
 from browser_support import (
     chromium,
-    failed,
     fetch_tested,
+    on_failure,
     page_state,
     rows,
     screenshot,
@@ -140,8 +140,7 @@ def test_operator_station(server: str, driver: WebDriver) -> None:
     assert n >= 2, f"the category shelf should give several poses, got {n}"
     before = result["reasoning"]["chosen"]
 
-    passed = False
-    try:
+    with on_failure(driver, "operator.png"):  # what the page showed when it failed
         # 1. The page follows the proposal: done, the list, the 3D view.
         open_page(driver, server, proposal, state["revision"])
         assert "done" in driver.find_element(By.ID, "status").text
@@ -250,10 +249,6 @@ def test_operator_station(server: str, driver: WebDriver) -> None:
         assert badge(driver) == "chosen"
         driver.close()
         driver.switch_to.window(first_tab)
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator.png")  # what the page showed when it failed
 
 
 def hover_candidate(driver: WebDriver, kind: str) -> str:
@@ -295,8 +290,7 @@ def test_why_rejected_and_units(server: str, driver: WebDriver) -> None:
     assert state["status"] == "done", state.get("error")
     result = state["result"]
     stats = result["stats"]
-    passed = False
-    try:
+    with on_failure(driver, "operator-why.png"):
         open_page(driver, server, proposal, state["revision"])
         why = driver.find_element(By.ID, "why")
         counts = why.find_element(By.CSS_SELECTOR, ".counts").text
@@ -351,10 +345,6 @@ def test_why_rejected_and_units(server: str, driver: WebDriver) -> None:
         details = driver.find_element(By.ID, "details").text
         for part in ("/m³", "r_s, 0 to 1", "max tilt", "limit 20°", "(w, x, y, z)"):
             assert part in details, (part, details)
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator-why.png")
 
 
 def test_reasoner_warnings(server: str, driver: WebDriver) -> None:
@@ -366,18 +356,13 @@ def test_reasoner_warnings(server: str, driver: WebDriver) -> None:
     assert state["status"] == "done", state.get("error")
     warnings = state["result"]["reasoning"]["warnings"]
     assert warnings, "the LLM reasoner without a model should warn that it fell back"
-    passed = False
-    try:
+    with on_failure(driver, "operator-warnings.png"):
         open_page(driver, server, proposal, state["revision"])
         box = driver.find_element(By.ID, "warnings")
         wait_until("the warnings", box.is_displayed)
         items = [li.text for li in box.find_elements(By.CSS_SELECTOR, "li")]
         assert items == warnings
         screenshot(driver, "operator-warnings.png")
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator-warnings.png")
 
 
 def rotate(q: list[float], v: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -401,8 +386,7 @@ def test_dish_rack_view(server: str, driver: WebDriver) -> None:
     assert state["status"] == "done", state.get("error")
     poses = state["result"]["candidates"]
     assert len(poses) >= 3, len(poses)
-    passed = False
-    try:
+    with on_failure(driver, "operator-dish-rack.png"):
         open_page(driver, server, proposal, state["revision"])
         wait_until(
             "every label laid out",
@@ -435,10 +419,6 @@ def test_dish_rack_view(server: str, driver: WebDriver) -> None:
         assert len(labels) == len(poses)
         assert all(label.is_displayed() for label in labels)
         screenshot(driver, "operator-dish-rack.png")
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator-dish-rack.png")
 
 
 def test_nudged_pose(server: str, driver: WebDriver) -> None:
@@ -447,8 +427,7 @@ def test_nudged_pose(server: str, driver: WebDriver) -> None:
     proposal = station.propose(small_scene(), samples=3)
     state = proposal.wait(timeout=120.0)
     assert state["status"] == "done", state.get("error")
-    passed = False
-    try:
+    with on_failure(driver, "operator-nudged.png"):
         open_page(driver, server, proposal, state["revision"])
         assert page_state(driver).get("nudged") == "0"
         first = state["result"]["candidates"][0]
@@ -465,10 +444,6 @@ def test_nudged_pose(server: str, driver: WebDriver) -> None:
         assert not driver.find_element(By.ID, "confirm").is_enabled()
         assert not apply_enabled(driver)
         screenshot(driver, "operator-nudged.png")
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator-nudged.png")
 
 
 def test_deleted_proposal_is_cleared(server: str, driver: WebDriver) -> None:
@@ -477,8 +452,7 @@ def test_deleted_proposal_is_cleared(server: str, driver: WebDriver) -> None:
     proposal = station.propose(small_scene(), samples=3)
     state = proposal.wait(timeout=120.0)
     assert state["status"] == "done", state.get("error")
-    passed = False
-    try:
+    with on_failure(driver, "operator-deleted.png"):
         open_page(driver, server, proposal, state["revision"])
         assert int(page_state(driver)["ghosts"]) == len(state["result"]["candidates"])
         assert int(page_state(driver)["points"]) > 0
@@ -492,10 +466,6 @@ def test_deleted_proposal_is_cleared(server: str, driver: WebDriver) -> None:
         assert not driver.find_element(By.ID, "confirm").is_enabled()
         assert not apply_enabled(driver)
         screenshot(driver, "operator-deleted.png")
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator-deleted.png")
 
 
 def test_tested_candidates_in_pages(server: str, driver: WebDriver) -> None:
@@ -509,17 +479,12 @@ def test_tested_candidates_in_pages(server: str, driver: WebDriver) -> None:
     assert state["status"] == "done", state.get("error")
     stats = state["result"]["stats"]
     assert stats["tested"] > 10000, stats["tested"]
-    passed = False
-    try:
+    with on_failure(driver, "operator-pages.png"):
         open_page(driver, server, proposal, state["revision"])
         wait_until("every page", lambda: page_state(driver).get("tested") == str(stats["tested"]))
         tested = fetch_tested(server, proposal.id)
         drawn = sum(1 for t in tested if t["start"] and t["end"] != "skipped")
         assert page_state(driver)["points"] == str(drawn)
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator-pages.png")
 
 
 def selected(driver: WebDriver) -> int | None:
@@ -537,8 +502,7 @@ def test_keyboard(server: str, driver: WebDriver) -> None:
     assert state["status"] == "done", state.get("error")
     n = len(state["result"]["candidates"])
     assert n >= 11, f"12 samples should give more than 10 poses, got {n}"
-    passed = False
-    try:
+    with on_failure(driver, "operator-help.png"):
         open_page(driver, server, proposal, state["revision"])
         body = driver.find_element(By.TAG_NAME, "body")
         keys = ActionChains(driver)
@@ -597,10 +561,6 @@ def test_keyboard(server: str, driver: WebDriver) -> None:
         assert box.get_attribute("value") == "sort by category 1"
         keys.send_keys("2").perform()
         wait_until("#2 after leaving the box", lambda: selected(driver) == 1)
-        passed = True
-    finally:
-        if not passed:
-            failed(driver, "operator-help.png")
 
 
 def test_token_with_tilde_gets_live_updates(driver: WebDriver) -> None:
@@ -609,8 +569,7 @@ def test_token_with_tilde_gets_live_updates(driver: WebDriver) -> None:
     event stream (whose URL carries the token percent-encoded, ``%7E``)."""
     with serve(["--token", TOKEN]) as url:
         station = spots.Client(url, token=TOKEN, timeout=30.0)
-        passed = False
-        try:
+        with on_failure(driver, "operator-token.png"):
             driver.get(f"{url}/#token={TOKEN}")
             wait_until("the waiting page", lambda: page_state(driver).get("status") == "waiting")
             assert badge(driver) == "waiting"
@@ -634,7 +593,3 @@ def test_token_with_tilde_gets_live_updates(driver: WebDriver) -> None:
             assert time.monotonic() - started < 8.0
             assert latest["result"]["reasoning"]["chosen"] in rows(driver)[0]
             screenshot(driver, "operator-token.png")
-            passed = True
-        finally:
-            if not passed:
-                failed(driver, "operator-token.png")

@@ -120,7 +120,7 @@ pub(crate) async fn health(State(state): Shared) -> Json<Health> {
             .map(str::to_owned)
             .collect(),
         queued: state.queued.load(Ordering::SeqCst),
-        running: state.running.load(Ordering::SeqCst),
+        running: state.running(),
     })
 }
 
@@ -272,7 +272,7 @@ pub(crate) async fn propose(
 ) -> Result<(StatusCode, Json<Created>), ApiError> {
     // A full queue is refused before the scene is parsed (the queue decides again below).
     if state.queued.load(Ordering::SeqCst) >= state.config.queue
-        && state.running.load(Ordering::SeqCst) >= state.config.workers
+        && state.running() >= state.config.workers
     {
         return Err(ApiError::busy(
             format!(

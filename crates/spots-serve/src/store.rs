@@ -183,7 +183,6 @@ pub struct AppState {
     pub(crate) store: Mutex<Store>,
     pub(crate) queue: Mutex<Option<std::sync::mpsc::SyncSender<Arc<Proposal>>>>,
     pub(crate) queued: AtomicUsize,
-    pub(crate) running: AtomicUsize,
     /// The wall times of the last [`RECENT`] proposals and the start times of those
     /// running (for `Retry-After`).
     timing: Mutex<Timing>,
@@ -254,7 +253,6 @@ impl AppState {
             store: Mutex::default(),
             queue: Mutex::new(Some(tx)),
             queued: AtomicUsize::new(0),
-            running: AtomicUsize::new(0),
             timing: Mutex::default(),
             hosts,
             pool,
@@ -340,6 +338,11 @@ impl AppState {
         let now = Instant::now();
         lock(&self.timing).running.push(now);
         now
+    }
+
+    /// Proposals running now.
+    pub(crate) fn running(&self) -> usize {
+        lock(&self.timing).running.len()
     }
 
     /// A worker ended the proposal it started at `t0`.

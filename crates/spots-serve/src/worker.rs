@@ -31,7 +31,6 @@ pub(crate) fn run(
         if p.cancel.load(Ordering::SeqCst) {
             continue;
         }
-        state.running.fetch_add(1, Ordering::SeqCst);
         let t0 = state.started_one();
         // A panic in the pipeline fails this proposal, not the worker.
         let outcome =
@@ -48,7 +47,6 @@ pub(crate) fn run(
             });
         }
         state.finished_one(t0);
-        state.running.fetch_sub(1, Ordering::SeqCst);
     }
 }
 
