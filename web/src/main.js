@@ -345,8 +345,8 @@ async function loadGeometry(retry = true) {
       geometry = await api(proposalPath('/geometry'));
       break;
     } catch (e) {
-      // 404 until the scene is prepared; anything else (a dropped connection) is retried too.
-      if (!(e instanceof ApiError && e.status === 404)) console.warn('geometry:', e);
+      // 409 until the scene is prepared; anything else (a dropped connection) is retried too.
+      if (!(e instanceof ApiError && e.status === 409)) console.warn('geometry:', e);
       if (!retry || isGone) return;
       await sleep(1000);
     }

@@ -311,7 +311,7 @@ pub(crate) async fn geometry(
     let g = lock(&p.inner).geometry.clone();
     match g {
         Some(g) => Ok(Json(g.as_ref().clone()).into_response()),
-        None => Err(ApiError::not_found(format!(
+        None => Err(ApiError::conflict(format!(
             "proposal {id:?} has no geometry yet: its scene is not prepared"
         ))),
     }

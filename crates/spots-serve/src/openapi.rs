@@ -45,6 +45,7 @@ fn cancel() {}
 #[utoipa::path(get, path = "/v1/proposals/{id}/geometry", params(("id" = String, Path)), responses(
     (status = 200, description = "the scene's convex parts as triangle meshes (docs/serve.md)", body = Object),
     (status = 404, body = ErrorBody),
+    (status = 409, description = "the scene is not prepared yet: ask again", body = ErrorBody),
 ))]
 fn geometry() {}
 
